@@ -1,0 +1,87 @@
+cmake_minimum_required(VERSION 3.20)
+project(matpoint VERSION 0.1.0 DESCRIPTION "Material Point Method simulator" LANGUAGES C CXX)
+
+option(MATPOINT_BUILD_TESTS "Build the Catch2 test suite" ON)
+option(MATPOINT_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
+option(MATPOINT_NATIVE "Tune for the build machine (-march=native)" OFF)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+# Debian 12 packages only (see scripts/install-deps); nothing is downloaded.
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(TBB REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(CGAL REQUIRED)
+find_package(assimp REQUIRED)
+
+# ---- warnings and build flavour as INTERFACE targets -------------------------------------------
+add_library(matpoint_warnings INTERFACE)
+add_library(matpoint::warnings ALIAS matpoint_warnings)
+target_compile_options(matpoint_warnings INTERFACE
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter>)
+
+add_library(matpoint_flags INTERFACE)
+add_library(matpoint::flags ALIAS matpoint_flags)
+if(MATPOINT_SANITIZE)
+  target_compile_options(matpoint_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  target_link_options(matpoint_flags INTERFACE -fsanitize=address,undefined)
+endif()
+if(MATPOINT_NATIVE)
+  target_compile_options(matpoint_flags INTERFACE -march=native)
+endif()
+
+# ---- core: the simulation (Eigen, TBB, nlohmann_json) ------------------------------------------
+add_library(matpoint_core STATIC
+  src/matpoint/core/json_reader.cpp
+  src/matpoint/step/simulation.cpp)
+add_library(matpoint::core ALIAS matpoint_core)
+target_include_directories(matpoint_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(matpoint_core
+  PUBLIC Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json matpoint::flags
+  PRIVATE matpoint::warnings)
+
+# ---- geometry: shapes and sampling (CGAL, assimp for meshes) ------------------------------------
+add_library(matpoint_geometry STATIC
+  src/matpoint/geometry/shapes.cpp)
+add_library(matpoint::geometry ALIAS matpoint_geometry)
+target_link_libraries(matpoint_geometry
+  PUBLIC matpoint::core CGAL::CGAL assimp::assimp
+  PRIVATE matpoint::warnings)
+
+# ---- io: HDF5 particle cache, XDMF sidecar, stats ------------------------------------------------
+add_library(matpoint_io STATIC
+  src/matpoint/io/particle_cache.cpp
+  src/matpoint/io/stats_writer.cpp)
+add_library(matpoint::io ALIAS matpoint_io)
+target_include_directories(matpoint_io PUBLIC ${HDF5_INCLUDE_DIRS})
+target_link_libraries(matpoint_io
+  PUBLIC matpoint::core ${HDF5_C_LIBRARIES}
+  PRIVATE matpoint::warnings)
+
+# ---- scene: JSON scenes and materials -> Simulation ---------------------------------------------
+add_library(matpoint_scene STATIC
+  src/matpoint/scene/scene_loader.cpp)
+add_library(matpoint::scene ALIAS matpoint_scene)
+target_compile_definitions(matpoint_scene PRIVATE
+  MATPOINT_MATERIAL_DIR="${CMAKE_CURRENT_SOURCE_DIR}/materials")
+target_link_libraries(matpoint_scene
+  PUBLIC matpoint::core matpoint::geometry
+  PRIVATE matpoint::warnings)
+
+# ---- the command line ----------------------------------------------------------------------------
+add_library(matpoint_app STATIC
+  src/app/run_command.cpp)
+target_link_libraries(matpoint_app
+  PUBLIC matpoint::scene matpoint::io
+  PRIVATE matpoint::warnings)
+add_executable(matpoint src/app/main.cpp)
+target_link_libraries(matpoint PRIVATE matpoint_app matpoint::warnings)
+
+if(MATPOINT_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

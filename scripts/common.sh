@@ -1,0 +1,30 @@
+# Shared by scripts/run and scripts/test: install what is missing (Debian 12, as root) and build.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+BUILD_DIR="${MATPOINT_BUILD_DIR:-$ROOT/build}"
+
+# Debian 12 packages the build and the tests need.
+PACKAGES=(cmake g++ make pkg-config libeigen3-dev libtbb-dev libcgal-dev libassimp-dev libhdf5-dev
+          catch2 nlohmann-json3-dev)
+
+install_missing_packages() {
+  local missing=()
+  for p in "${PACKAGES[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  ((${#missing[@]})) || return 0
+  echo "matpoint: installing ${missing[*]}" >&2
+  local sudo=""
+  [[ $(id -u) -eq 0 ]] || sudo="sudo"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}" >&2
+}
+
+# Configure (once) and build Release into $BUILD_DIR; extra arguments go to cmake's configure.
+build_matpoint() {
+  install_missing_packages
+  if [[ ! -f "$BUILD_DIR/Makefile" ]]; then
+    cmake -S "$ROOT" -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release "$@" >&2
+  fi
+  cmake --build "$BUILD_DIR" --parallel "$(nproc)" >&2
+}

@@ -1,0 +1,22 @@
+#pragma once
+/// The `matpoint` subcommands. Each returns the process exit code:
+/// 0 done, 2 bad input, 3 the simulation failed, 4 output could not be written.
+#include <string>
+#include <vector>
+
+namespace matpoint::app {
+
+struct RunOptions {
+    std::string scene;
+    std::string out;  ///< empty: out/<scene name>
+    std::vector<std::string> overrides;
+    int threads = 0;  ///< 0: all cores
+    bool quiet = false;
+};
+
+int run_scene(const RunOptions& o);
+int validate_scene(const RunOptions& o);
+/// Parses argv (after the program name) and runs the subcommand.
+int main_with_args(const std::vector<std::string>& args);
+
+}  // namespace matpoint::app

@@ -1,0 +1,53 @@
+#pragma once
+/// (3) G2P: particle velocity and velocity gradient from the grid.
+///
+///   v_PIC = sum_i w_ip v_i,      C_p = grad v_p = sum_i v_i g_ip^T                 [1/s]
+///   PIC:  v_p = v_PIC
+///   FLIP: v_p = r (v_p + sum_i w_ip (v_i - v_i^old)) + (1 - r) v_PIC,  r = flip_ratio
+///   APIC: v_p = v_PIC, and C_p is the affine matrix carried to the next P2G [Jiang et al. 2015]
+/// For quadratic/cubic B-splines C_p = D^-1 sum_i w_ip v_i (x_i - x_p)^T = B_p D_p^-1.
+#include <tbb/parallel_for.h>
+
+#include "matpoint/grid/sparse_grid.h"
+#include "matpoint/kernels/bspline.h"
+#include "matpoint/particles/particle_set.h"
+#include "matpoint/step/plan.h"
+
+namespace matpoint {
+
+template <class Kernel, class T, int dim>
+void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& plan, ParticleSet<T, dim>& p) {
+    constexpr int S = Kernel::support;
+    const T inv_dx = grid.inv_dx();
+    const bool flip = plan.transfer == Transfer::flip;
+    const T r = plan.flip_ratio;
+    const auto& v = grid.velocity();
+    const auto& v_old = grid.old_velocity();
+    const auto& blocks = grid.particle_blocks();
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks.size()), [&](const auto& range) {
+        for (std::size_t pb = range.begin(); pb != range.end(); ++pb) {
+            for (std::uint32_t i = blocks[pb].begin; i < blocks[pb].end; ++i) {
+                const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
+                Vec<T, dim> v_pic = Vec<T, dim>::Zero();
+                Vec<T, dim> dv = Vec<T, dim>::Zero();
+                Mat<T, dim> C = Mat<T, dim>::Zero();
+                for_each_stencil_offset<S, dim>([&](const IVec<dim>& o) {
+                    const std::size_t n = grid.node_index(pb, s.base + o);
+                    const T w = s.weight(o);
+                    Vec<T, dim> g;
+                    if constexpr (Kernel::mls)
+                        g = (T(Kernel::inertia_inverse) * inv_dx * w) * s.offset(o);
+                    else
+                        g = s.weight_gradient(o) * inv_dx;
+                    v_pic += w * v[n];
+                    C += v[n] * g.transpose();
+                    if (flip) dv += w * (v[n] - v_old[n]);
+                });
+                p.v[i] = flip ? Vec<T, dim>(r * (p.v[i] + dv) + (T(1) - r) * v_pic) : v_pic;
+                p.C[i] = C;
+            }
+        }
+    });
+}
+
+}  // namespace matpoint

@@ -1,0 +1,209 @@
+#pragma once
+/// Block-sparse collocated grid: nodes exist only in 4^dim-node blocks around particles.
+///
+/// Node g (a dim-vector of non-negative integers) sits at origin + g dx. Block b holds the nodes
+/// 4 b .. 4 b + 3 per axis; blocks are keyed by the Morton code of b and stored sorted by key, so
+/// memory and work scale with the occupied blocks, never with the domain volume.
+///
+/// A particle belongs to the block of its kernel stencil's first node; with a stencil of at most
+/// 4 nodes it touches only its block and the 2^dim - 1 blocks after it (+1 per axis). Particle
+/// blocks whose coordinates have the same parity (one of 2^dim colours) therefore never share a
+/// node, which makes a parallel scatter race-free and, processing each block's particles in order,
+/// bitwise deterministic for any thread count [Gao et al. 2018, as in Ziran].
+#include <algorithm>
+#include <cstdint>
+#include <vector>
+
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
+
+#include "matpoint/core/types.h"
+#include "matpoint/grid/morton.h"
+#include "matpoint/kernels/bspline.h"
+#include "matpoint/particles/particle_set.h"
+
+namespace matpoint {
+
+template <class T, int dim>
+class SparseGrid {
+public:
+    static constexpr int block_width = 4;
+    static constexpr int block_shift = 2;
+    static constexpr int nodes_per_block = dim == 2 ? 16 : 64;
+    static constexpr int neighbours = 1 << dim;
+    /// Layers of nodes kept below the domain's lower corner so that every stencil index is >= 0.
+    static constexpr int padding = block_width;
+
+    /// Particles of one block: the range [begin, end) of the (sorted) particle arrays.
+    struct ParticleBlock {
+        std::uint32_t begin, end;
+        std::int32_t block;  ///< index into the active blocks
+    };
+
+    SparseGrid() = default;
+    SparseGrid(const Vec<T, dim>& domain_min, T dx)
+        : m_origin(domain_min - Vec<T, dim>::Constant(T(padding) * dx)), m_dx(dx), m_inv_dx(T(1) / dx) {}
+
+    T dx() const { return m_dx; }
+    T inv_dx() const { return m_inv_dx; }
+    const Vec<T, dim>& origin() const { return m_origin; }
+
+    /// Position in grid units (x - origin) / dx.
+    Vec<T, dim> to_grid(const Vec<T, dim>& x) const { return (x - m_origin) * m_inv_dx; }
+    Vec<T, dim> node_position(const IVec<dim>& g) const { return m_origin + g.template cast<T>() * m_dx; }
+
+    /// Sorts the particles by block (Morton order of the block of their stencil's first node),
+    /// activates the blocks their stencils touch and clears the node data.
+    template <class Kernel>
+    void rebuild(ParticleSet<T, dim>& p, Kernel, bool keep_old_velocity) {
+        const std::size_t n = p.size();
+        m_sort.resize(n);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const auto& r) {
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                m_sort[i] = {morton_encode<dim>(particle_block(p.x[i], Kernel{})), std::uint32_t(i)};
+            }
+        });
+        // Keys are unique with the index as tie-break, so the order is independent of the sort's
+        // scheduling: deterministic.
+        tbb::parallel_sort(m_sort.begin(), m_sort.end());
+        bool sorted = true;
+        for (std::size_t i = 0; i < n && sorted; ++i) sorted = m_sort[i].second == i;
+        if (!sorted) {
+            m_perm.resize(n);
+            for (std::size_t i = 0; i < n; ++i) m_perm[i] = m_sort[i].second;
+            p.permute(m_perm);
+        }
+
+        // Runs of equal keys are the particle blocks.
+        m_particle_blocks.clear();
+        m_particle_block_coords.clear();
+        for (std::size_t i = 0; i < n;) {
+            std::size_t j = i + 1;
+            while (j < n && m_sort[j].first == m_sort[i].first) ++j;
+            m_particle_blocks.push_back({std::uint32_t(i), std::uint32_t(j), -1});
+            m_particle_block_coords.push_back(particle_block(p.x[i], Kernel{}));
+            i = j;
+        }
+
+        // Active blocks: every particle block and its +1 neighbours, sorted by Morton key.
+        std::vector<std::uint64_t>& keys = m_keys;
+        keys.clear();
+        keys.reserve(m_particle_blocks.size() * neighbours);
+        for (const IVec<dim>& b : m_particle_block_coords)
+            for (int k = 0; k < neighbours; ++k) keys.push_back(morton_encode<dim>(b + neighbour_offset(k)));
+        std::sort(keys.begin(), keys.end());
+        keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+
+        m_block_coords.resize(keys.size());
+        for (const IVec<dim>& b : m_particle_block_coords)
+            for (int k = 0; k < neighbours; ++k) {
+                const IVec<dim> c = b + neighbour_offset(k);
+                m_block_coords[find_block(morton_encode<dim>(c))] = c;
+            }
+        m_neighbour_table.resize(m_particle_blocks.size() * neighbours);
+        for (std::size_t pb = 0; pb < m_particle_blocks.size(); ++pb) {
+            const IVec<dim>& b = m_particle_block_coords[pb];
+            for (int k = 0; k < neighbours; ++k)
+                m_neighbour_table[pb * neighbours + k] = find_block(morton_encode<dim>(b + neighbour_offset(k)));
+            m_particle_blocks[pb].block = m_neighbour_table[pb * neighbours];
+        }
+
+        // Colours: 2^dim classes by block-coordinate parity.
+        for (auto& c : m_colours) c.clear();
+        for (std::size_t pb = 0; pb < m_particle_blocks.size(); ++pb) {
+            int colour = 0;
+            for (int a = 0; a < dim; ++a) colour |= (m_particle_block_coords[pb][a] & 1) << a;
+            m_colours[colour].push_back(std::uint32_t(pb));
+        }
+
+        const std::size_t nodes = keys.size() * nodes_per_block;
+        m_mass.assign(nodes, T(0));
+        m_velocity.assign(nodes, Vec<T, dim>::Zero());
+        if (keep_old_velocity)
+            m_old_velocity.assign(nodes, Vec<T, dim>::Zero());
+        else
+            m_old_velocity.clear();
+    }
+
+    /// Block coordinates of the particle at x for Kernel.
+    template <class Kernel>
+    IVec<dim> particle_block(const Vec<T, dim>& x, Kernel) const {
+        const Stencil<Kernel, T, dim> s(to_grid(x));
+        IVec<dim> b;
+        for (int a = 0; a < dim; ++a) b[a] = s.base[a] >> block_shift;
+        return b;
+    }
+
+    std::size_t block_count() const { return m_keys.size(); }
+    std::size_t node_count() const { return m_mass.size(); }
+    const std::vector<ParticleBlock>& particle_blocks() const { return m_particle_blocks; }
+    const std::vector<std::uint32_t>& colour(int c) const { return m_colours[c]; }
+    const IVec<dim>& block_coords(std::size_t b) const { return m_block_coords[b]; }
+    const IVec<dim>& particle_block_coords(std::size_t pb) const { return m_particle_block_coords[pb]; }
+    /// Active block index of neighbour k (bit a of k: +1 along axis a) of particle block pb.
+    std::int32_t neighbour(std::size_t pb, int k) const { return m_neighbour_table[pb * neighbours + k]; }
+
+    /// Node storage index of global node g, given the particle block pb whose stencil contains it.
+    std::size_t node_index(std::size_t pb, const IVec<dim>& g) const {
+        const IVec<dim>& b = m_particle_block_coords[pb];
+        int k = 0, local = 0, stride = 1;
+        for (int a = 0; a < dim; ++a) {
+            int l = g[a] - (b[a] << block_shift);
+            if (l >= block_width) {
+                k |= 1 << a;
+                l -= block_width;
+            }
+            local += l * stride;
+            stride *= block_width;
+        }
+        return std::size_t(neighbour(pb, k)) * nodes_per_block + std::size_t(local);
+    }
+
+    /// Global node coordinates of storage index i.
+    IVec<dim> node_coords(std::size_t i) const {
+        const std::size_t b = i / nodes_per_block;
+        int local = int(i % nodes_per_block);
+        IVec<dim> g;
+        for (int a = 0; a < dim; ++a) {
+            g[a] = (m_block_coords[b][a] << block_shift) + local % block_width;
+            local /= block_width;
+        }
+        return g;
+    }
+
+    /// Node data: mass [kg]; velocity [m/s] (momentum [kg m/s] during P2G); velocity before
+    /// forces (for FLIP), only kept when asked for.
+    std::vector<T>& mass() { return m_mass; }
+    const std::vector<T>& mass() const { return m_mass; }
+    std::vector<Vec<T, dim>>& velocity() { return m_velocity; }
+    const std::vector<Vec<T, dim>>& velocity() const { return m_velocity; }
+    std::vector<Vec<T, dim>>& old_velocity() { return m_old_velocity; }
+    const std::vector<Vec<T, dim>>& old_velocity() const { return m_old_velocity; }
+
+private:
+    static IVec<dim> neighbour_offset(int k) {
+        IVec<dim> o;
+        for (int a = 0; a < dim; ++a) o[a] = (k >> a) & 1;
+        return o;
+    }
+    std::int32_t find_block(std::uint64_t key) const {
+        return std::int32_t(std::lower_bound(m_keys.begin(), m_keys.end(), key) - m_keys.begin());
+    }
+
+    Vec<T, dim> m_origin = Vec<T, dim>::Zero();
+    T m_dx = T(1), m_inv_dx = T(1);
+
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> m_sort;
+    std::vector<std::uint32_t> m_perm;
+    std::vector<ParticleBlock> m_particle_blocks;
+    std::vector<IVec<dim>> m_particle_block_coords;
+    std::vector<std::int32_t> m_neighbour_table;
+    std::vector<std::uint32_t> m_colours[neighbours];
+    std::vector<std::uint64_t> m_keys;
+    std::vector<IVec<dim>> m_block_coords;
+    std::vector<T> m_mass;
+    std::vector<Vec<T, dim>> m_velocity;
+    std::vector<Vec<T, dim>> m_old_velocity;
+};
+
+}  // namespace matpoint

@@ -1,0 +1,215 @@
+#include "matpoint/io/particle_cache.h"
+
+#include <hdf5.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "matpoint/core/errors.h"
+
+namespace matpoint {
+
+namespace {
+
+/// Closes an HDF5 handle on scope exit.
+struct H5Handle {
+    hid_t id;
+    herr_t (*close)(hid_t);
+    H5Handle(hid_t i, herr_t (*c)(hid_t)) : id(i), close(c) {}
+    ~H5Handle() {
+        if (id >= 0) close(id);
+    }
+    H5Handle(const H5Handle&) = delete;
+    H5Handle& operator=(const H5Handle&) = delete;
+    operator hid_t() const { return id; }
+};
+
+std::string frame_name(int index) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "/frames/%06d", index);
+    return buf;
+}
+
+void check(herr_t status, const std::string& what) {
+    if (status < 0) throw IoError(what);
+}
+
+void write_string_attribute(hid_t obj, const char* name, const std::string& value, const std::string& where) {
+    H5Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
+    check(H5Tset_size(type, value.size() + 1), where);
+    H5Handle space(H5Screate(H5S_SCALAR), H5Sclose);
+    H5Handle attr(H5Acreate2(obj, name, type, space, H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
+    if (attr < 0) throw IoError(where + ": cannot create attribute " + name);
+    check(H5Awrite(attr, type, value.c_str()), where + ": cannot write attribute " + name);
+}
+
+template <class V>
+void write_scalar_attribute(hid_t obj, const char* name, hid_t type, V value, const std::string& where) {
+    H5Handle space(H5Screate(H5S_SCALAR), H5Sclose);
+    H5Handle attr(H5Acreate2(obj, name, type, space, H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
+    if (attr < 0) throw IoError(where + ": cannot create attribute " + name);
+    check(H5Awrite(attr, type, &value), where + ": cannot write attribute " + name);
+}
+
+void write_dataset(hid_t group, const char* name, hid_t type, const void* data, hsize_t rows, hsize_t cols,
+                   const std::string& where) {
+    const hsize_t dims[2] = {rows, cols};
+    H5Handle space(H5Screate_simple(cols ? 2 : 1, dims, nullptr), H5Sclose);
+    H5Handle ds(H5Dcreate2(group, name, type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose);
+    if (ds < 0) throw IoError(where + ": cannot create dataset " + name);
+    if (rows > 0) check(H5Dwrite(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), where + ": cannot write " + name);
+}
+
+template <class V>
+std::vector<V> read_dataset(hid_t group, const char* name, hid_t type, std::size_t count, const std::string& where) {
+    H5Handle ds(H5Dopen2(group, name, H5P_DEFAULT), H5Dclose);
+    if (ds < 0) throw IoError(where + ": no dataset " + name);
+    H5Handle space(H5Dget_space(ds), H5Sclose);
+    const hssize_t n = H5Sget_simple_extent_npoints(space);
+    if (n < 0 || std::size_t(n) != count) throw IoError(where + ": dataset " + std::string(name) + " has wrong size");
+    std::vector<V> out(count);
+    if (count) check(H5Dread(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()), where + ": cannot read " + name);
+    return out;
+}
+
+}  // namespace
+
+ParticleCacheWriter::ParticleCacheWriter(const std::string& dir, int dim, double dx, const std::string& scene_json,
+                                         const std::vector<std::string>& material_names)
+    : m_dir(dir), m_path((std::filesystem::path(dir) / "particles.h5").string()), m_dim(dim) {
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors become IoError, not stderr noise
+    H5Handle file(H5Fcreate(m_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
+    if (file < 0) throw IoError(m_path + ": cannot create file");
+    write_scalar_attribute(file, "dim", H5T_NATIVE_INT, dim, m_path);
+    write_scalar_attribute(file, "dx", H5T_NATIVE_DOUBLE, dx, m_path);
+    write_string_attribute(file, "format", "matpoint-particles-1", m_path);
+    write_string_attribute(file, "scene", scene_json, m_path);
+    {
+        // Variable-length string array of material names.
+        H5Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
+        check(H5Tset_size(type, H5T_VARIABLE), m_path);
+        const hsize_t n = material_names.size();
+        H5Handle space(H5Screate_simple(1, &n, nullptr), H5Sclose);
+        H5Handle attr(H5Acreate2(file, "materials", type, space, H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
+        std::vector<const char*> names;
+        for (const auto& s : material_names) names.push_back(s.c_str());
+        check(H5Awrite(attr, type, names.data()), m_path + ": cannot write attribute materials");
+    }
+    H5Handle frames(H5Gcreate2(file, "frames", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+    if (frames < 0) throw IoError(m_path + ": cannot create /frames");
+    check(H5Fflush(file, H5F_SCOPE_GLOBAL), m_path + ": cannot flush");
+}
+
+void ParticleCacheWriter::write_frame(int index, const FrameData& f) {
+    const std::string where = m_path + ": frame " + std::to_string(index);
+    {
+        H5Handle file(H5Fopen(m_path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
+        if (file < 0) throw IoError(m_path + ": cannot open for writing");
+        H5Handle g(H5Gcreate2(file, frame_name(index).c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+        if (g < 0) throw IoError(where + ": cannot create group");
+        write_scalar_attribute(g, "time", H5T_NATIVE_DOUBLE, f.time, where);
+        const hsize_t n = f.n, d = hsize_t(f.dim);
+        write_dataset(g, "position", H5T_NATIVE_DOUBLE, f.position.data(), n, d, where);
+        write_dataset(g, "velocity", H5T_NATIVE_DOUBLE, f.velocity.data(), n, d, where);
+        write_dataset(g, "mass", H5T_NATIVE_DOUBLE, f.mass.data(), n, 0, where);
+        write_dataset(g, "J", H5T_NATIVE_DOUBLE, f.J.data(), n, 0, where);
+        write_dataset(g, "material", H5T_NATIVE_INT32, f.material.data(), n, 0, where);
+        write_dataset(g, "id", H5T_NATIVE_INT64, f.id.data(), n, 0, where);
+        check(H5Fflush(file, H5F_SCOPE_GLOBAL), where + ": cannot flush (disk full?)");
+    }
+    m_frames.push_back({index, f.time, f.n});
+    write_xdmf();
+}
+
+void ParticleCacheWriter::write_xdmf() const {
+    const std::string geometry = m_dim == 2 ? "XY" : "XYZ";
+    std::ostringstream x;
+    x.precision(17);
+    x << "<?xml version=\"1.0\" ?>\n<Xdmf Version=\"3.0\">\n <Domain>\n"
+      << "  <Grid Name=\"particles\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
+    for (const Written& w : m_frames) {
+        const std::string g = "particles.h5:" + frame_name(w.index);
+        auto item = [&](const char* name, const char* type, int prec, bool vec) {
+            x << "      <DataItem Dimensions=\"" << w.n << (vec ? " " + std::to_string(m_dim) : std::string())
+              << "\" NumberType=\"" << type << "\" Precision=\"" << prec << "\" Format=\"HDF\">" << g << "/" << name
+              << "</DataItem>\n";
+        };
+        x << "   <Grid Name=\"frame" << w.index << "\" GridType=\"Uniform\">\n    <Time Value=\"" << w.time << "\"/>\n"
+          << "    <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << w.n << "\" NodesPerElement=\"1\"/>\n"
+          << "    <Geometry GeometryType=\"" << geometry << "\">\n";
+        item("position", "Float", 8, true);
+        x << "    </Geometry>\n";
+        auto attribute = [&](const char* name, const char* kind, const char* type, int prec, bool vec) {
+            x << "    <Attribute Name=\"" << name << "\" AttributeType=\"" << kind << "\" Center=\"Node\">\n";
+            item(name, type, prec, vec);
+            x << "    </Attribute>\n";
+        };
+        attribute("velocity", "Vector", "Float", 8, true);
+        attribute("mass", "Scalar", "Float", 8, false);
+        attribute("J", "Scalar", "Float", 8, false);
+        attribute("material", "Scalar", "Int", 4, false);
+        attribute("id", "Scalar", "Int", 8, false);
+        x << "   </Grid>\n";
+    }
+    x << "  </Grid>\n </Domain>\n</Xdmf>\n";
+    // Write beside, then rename: the sidecar is never half-written.
+    const std::filesystem::path final_path = std::filesystem::path(m_dir) / "particles.xdmf";
+    const std::filesystem::path tmp = final_path.string() + ".tmp";
+    {
+        std::ofstream out(tmp);
+        out << x.str();
+        out.flush();
+        if (!out) throw IoError(tmp.string() + ": cannot write (disk full?)");
+    }
+    std::error_code ec;
+    std::filesystem::rename(tmp, final_path, ec);
+    if (ec) throw IoError(final_path.string() + ": cannot replace: " + ec.message());
+}
+
+int frame_count(const std::string& h5_path) {
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+    H5Handle file(H5Fopen(h5_path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+    if (file < 0) throw IoError(h5_path + ": cannot open");
+    H5Handle g(H5Gopen2(file, "frames", H5P_DEFAULT), H5Gclose);
+    if (g < 0) throw IoError(h5_path + ": no /frames group");
+    H5G_info_t info;
+    check(H5Gget_info(g, &info), h5_path + ": cannot read /frames");
+    return int(info.nlinks);
+}
+
+FrameData read_frame(const std::string& h5_path, int index) {
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+    H5Handle file(H5Fopen(h5_path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+    if (file < 0) throw IoError(h5_path + ": cannot open");
+    const std::string where = h5_path + ": frame " + std::to_string(index);
+    FrameData f;
+    {
+        H5Handle a(H5Aopen(file, "dim", H5P_DEFAULT), H5Aclose);
+        if (a < 0) throw IoError(h5_path + ": no dim attribute");
+        check(H5Aread(a, H5T_NATIVE_INT, &f.dim), where);
+    }
+    H5Handle g(H5Gopen2(file, frame_name(index).c_str(), H5P_DEFAULT), H5Gclose);
+    if (g < 0) throw IoError(where + ": no such frame");
+    {
+        H5Handle a(H5Aopen(g, "time", H5P_DEFAULT), H5Aclose);
+        if (a < 0) throw IoError(where + ": no time attribute");
+        check(H5Aread(a, H5T_NATIVE_DOUBLE, &f.time), where);
+    }
+    {
+        H5Handle ds(H5Dopen2(g, "mass", H5P_DEFAULT), H5Dclose);
+        if (ds < 0) throw IoError(where + ": no dataset mass");
+        H5Handle space(H5Dget_space(ds), H5Sclose);
+        f.n = std::size_t(H5Sget_simple_extent_npoints(space));
+    }
+    f.position = read_dataset<double>(g, "position", H5T_NATIVE_DOUBLE, f.n * std::size_t(f.dim), where);
+    f.velocity = read_dataset<double>(g, "velocity", H5T_NATIVE_DOUBLE, f.n * std::size_t(f.dim), where);
+    f.mass = read_dataset<double>(g, "mass", H5T_NATIVE_DOUBLE, f.n, where);
+    f.J = read_dataset<double>(g, "J", H5T_NATIVE_DOUBLE, f.n, where);
+    f.material = read_dataset<std::int32_t>(g, "material", H5T_NATIVE_INT32, f.n, where);
+    f.id = read_dataset<std::int64_t>(g, "id", H5T_NATIVE_INT64, f.n, where);
+    return f;
+}
+
+}  // namespace matpoint

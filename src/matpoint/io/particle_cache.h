@@ -1,0 +1,85 @@
+#pragma once
+/// HDF5 particle cache (particles.h5) with an XDMF sidecar (particles.xdmf) for ParaView.
+///
+/// Layout: root attributes `dim` (int), `dx` [m], `scene` (resolved scene, JSON text), `materials`
+/// (names, indexed by the `material` dataset), `format` = "matpoint-particles-1"; one group per
+/// frame, /frames/000000 (initial state), /frames/000001, ..., each with attribute `time` [s] and
+/// datasets position (N x dim) [m], velocity (N x dim) [m/s], mass (N) [kg], J (N), material
+/// (N, int32), id (N, int64). Rows are in id order, so row k is the same particle in every frame.
+///
+/// The file is opened, appended and closed for every frame: a frame is either complete on disk or
+/// absent, and every completed frame survives a later crash.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "matpoint/particles/particle_set.h"
+
+namespace matpoint {
+
+/// One frame of particle data in plain arrays (row-major N x dim for vectors).
+struct FrameData {
+    int dim = 2;
+    std::size_t n = 0;
+    double time = 0;
+    std::vector<double> position, velocity, mass, J;
+    std::vector<std::int32_t> material;
+    std::vector<std::int64_t> id;
+};
+
+/// Copies particles into id order (ids are 0 .. N-1).
+template <class T, int dim>
+FrameData make_frame_data(const ParticleSet<T, dim>& p, double time) {
+    FrameData f;
+    f.dim = dim;
+    f.n = p.size();
+    f.time = time;
+    f.position.resize(f.n * dim);
+    f.velocity.resize(f.n * dim);
+    f.mass.resize(f.n);
+    f.J.resize(f.n);
+    f.material.resize(f.n);
+    f.id.resize(f.n);
+    for (std::size_t i = 0; i < f.n; ++i) {
+        const std::size_t k = std::size_t(p.id[i]);
+        for (int a = 0; a < dim; ++a) {
+            f.position[k * dim + a] = double(p.x[i][a]);
+            f.velocity[k * dim + a] = double(p.v[i][a]);
+        }
+        f.mass[k] = double(p.m[i]);
+        f.J[k] = double(p.J[i]);
+        f.material[k] = p.material[i];
+        f.id[k] = p.id[i];
+    }
+    return f;
+}
+
+class ParticleCacheWriter {
+public:
+    /// Creates dir/particles.h5 (replacing it) and writes the root attributes.
+    ParticleCacheWriter(const std::string& dir, int dim, double dx, const std::string& scene_json,
+                        const std::vector<std::string>& material_names);
+    /// Appends /frames/<index> and rewrites the XDMF sidecar. Throws IoError.
+    void write_frame(int index, const FrameData& f);
+
+    const std::string& path() const { return m_path; }
+
+private:
+    void write_xdmf() const;
+
+    std::string m_dir, m_path;
+    int m_dim;
+    struct Written {
+        int index;
+        double time;
+        std::size_t n;
+    };
+    std::vector<Written> m_frames;
+};
+
+/// Reads one frame back (tests, tools). Throws IoError.
+FrameData read_frame(const std::string& h5_path, int index);
+/// Number of frames in a cache.
+int frame_count(const std::string& h5_path);
+
+}  // namespace matpoint

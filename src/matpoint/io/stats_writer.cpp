@@ -1,0 +1,37 @@
+#include "matpoint/io/stats_writer.h"
+
+#include "matpoint/core/errors.h"
+
+namespace matpoint {
+
+std::vector<std::string> StatsWriter::columns(int dim) {
+    std::vector<std::string> c = {"frame", "time", "steps", "dt_min", "dt_max", "wall_seconds", "particles",
+                                  "mass", "momentum_x", "momentum_y"};
+    if (dim == 3) c.push_back("momentum_z");
+    c.push_back("kinetic_energy");
+    if (dim == 2) {
+        c.push_back("angular_momentum");
+    } else {
+        for (const char* s : {"angular_momentum_x", "angular_momentum_y", "angular_momentum_z"}) c.push_back(s);
+    }
+    return c;
+}
+
+StatsWriter::StatsWriter(const std::string& path, int dim) : m_path(path), m_out(path, std::ios::trunc) {
+    if (!m_out) throw IoError(path + ": cannot create file");
+    const auto c = columns(dim);
+    for (std::size_t i = 0; i < c.size(); ++i) m_out << (i ? "," : "") << c[i];
+    m_out << "\n";
+    m_out.flush();
+}
+
+void StatsWriter::write_row(int frame, const std::vector<double>& values) {
+    m_out << frame;
+    m_out.precision(17);
+    for (double v : values) m_out << "," << v;
+    m_out << "\n";
+    m_out.flush();
+    if (!m_out) throw IoError(m_path + ": cannot write (disk full?)");
+}
+
+}  // namespace matpoint

@@ -1,0 +1,24 @@
+#pragma once
+/// stats.csv: one row per written frame.
+/// Columns: frame,time,steps,dt_min,dt_max,wall_seconds,particles,mass,momentum_x,momentum_y[,momentum_z],
+/// kinetic_energy, then angular_momentum (2D) or angular_momentum_x,_y,_z (3D).
+/// Units: s, s, -, s, s, s (simulation time spent on the frame), -, kg, kg m/s, J, kg m^2/s.
+#include <fstream>
+#include <string>
+#include <vector>
+
+namespace matpoint {
+
+class StatsWriter {
+public:
+    StatsWriter(const std::string& path, int dim);
+    /// values in column order after `frame`.
+    void write_row(int frame, const std::vector<double>& values);
+    static std::vector<std::string> columns(int dim);
+
+private:
+    std::string m_path;
+    std::ofstream m_out;
+};
+
+}  // namespace matpoint

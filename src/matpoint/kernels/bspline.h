@@ -1,0 +1,152 @@
+#pragma once
+/// B-spline interpolation kernels for MPM transfers.
+///
+/// Positions are given in grid units (x / dx, relative to the grid origin). For one axis a kernel
+/// returns the first node `base` of its stencil and, for the `support` nodes base .. base+support-1,
+/// the weights N(x - i) and derivatives dN/dx (per grid unit; divide by dx for SI).
+///
+/// The tensor-product weight of node i is w_ip = prod_a N(x_a - i_a). Transfers use a "gradient
+/// weight" g_ip per node: for quadratic and cubic B-splines the MLS/APIC form
+/// g_ip = D^-1 w_ip (x_i - x_p) with D = dx^2/4 I (quadratic) or dx^2/3 I (cubic)
+/// [Jiang et al. 2015; Hu et al. 2018]; for the linear kernel, whose D_p is singular on nodes, the
+/// plain gradient g_ip = grad w_ip. Both give C_p = sum_i v_i g_ip^T and f_i = -V0 tau_p g_ip.
+#include <array>
+#include <cmath>
+
+#include "matpoint/core/types.h"
+
+namespace matpoint {
+
+enum class KernelType { linear, quadratic, cubic };
+
+/// Multi-linear (tent) kernel, support 2.
+struct LinearKernel {
+    static constexpr int support = 2;
+    static constexpr bool mls = false;
+    static constexpr const char* name = "linear";
+    /// D_p is not constant for this kernel: unused (mls == false).
+    static constexpr double inertia_inverse = 0.0;
+
+    template <class T>
+    static int weights(T x, std::array<T, 2>& w, std::array<T, 2>& dw) {
+        const int base = static_cast<int>(std::floor(x));
+        const T fx = x - T(base);
+        w = {T(1) - fx, fx};
+        dw = {T(-1), T(1)};
+        return base;
+    }
+};
+
+/// Quadratic B-spline, support 3, C^1. D^-1 = 4 / dx^2.
+struct QuadraticKernel {
+    static constexpr int support = 3;
+    static constexpr bool mls = true;
+    static constexpr const char* name = "quadratic";
+    static constexpr double inertia_inverse = 4.0;
+
+    template <class T>
+    static int weights(T x, std::array<T, 3>& w, std::array<T, 3>& dw) {
+        const int base = static_cast<int>(std::floor(x - T(0.5)));
+        const T fx = x - T(base);  // in [0.5, 1.5)
+        const T a = T(1.5) - fx, b = fx - T(1), c = fx - T(0.5);
+        w = {T(0.5) * a * a, T(0.75) - b * b, T(0.5) * c * c};
+        dw = {-a, T(-2) * b, c};
+        return base;
+    }
+};
+
+/// Cubic B-spline, support 4, C^2. D^-1 = 3 / dx^2.
+struct CubicKernel {
+    static constexpr int support = 4;
+    static constexpr bool mls = true;
+    static constexpr const char* name = "cubic";
+    static constexpr double inertia_inverse = 3.0;
+
+    template <class T>
+    static int weights(T x, std::array<T, 4>& w, std::array<T, 4>& dw) {
+        const int base = static_cast<int>(std::floor(x - T(1)));
+        const T fx = x - T(base);  // in [1, 2): distances to the nodes fx, fx-1, fx-2, fx-3
+        const T d0 = fx, d1 = fx - T(1), d2 = T(2) - fx, d3 = T(3) - fx;  // |x - x_i|
+        const T e0 = T(2) - d0, e3 = T(2) - d3;
+        w = {e0 * e0 * e0 / T(6), T(0.5) * d1 * d1 * d1 - d1 * d1 + T(2) / T(3),
+             T(0.5) * d2 * d2 * d2 - d2 * d2 + T(2) / T(3), e3 * e3 * e3 / T(6)};
+        // dN/dx with x - x_i = +d0, +d1, -d2, -d3
+        dw = {T(-0.5) * e0 * e0, T(1.5) * d1 * d1 - T(2) * d1, T(-1.5) * d2 * d2 + T(2) * d2,
+              T(0.5) * e3 * e3};
+        return base;
+    }
+};
+
+/// Per-particle stencil: base node, per-axis weights and derivatives, computed once and reused by
+/// every transfer of the particle.
+template <class Kernel, class T, int dim>
+struct Stencil {
+    static constexpr int S = Kernel::support;
+    IVec<dim> base;
+    std::array<std::array<T, S>, dim> w;
+    std::array<std::array<T, S>, dim> dw;
+    Vec<T, dim> frac;  ///< x_p - x_base in grid units
+
+    /// xg: particle position in grid units.
+    explicit Stencil(const Vec<T, dim>& xg) {
+        for (int a = 0; a < dim; ++a) {
+            base[a] = Kernel::weights(xg[a], w[a], dw[a]);
+            frac[a] = xg[a] - T(base[a]);
+        }
+    }
+
+    /// Weight of stencil offset o (each component in 0..S-1).
+    T weight(const IVec<dim>& o) const {
+        T r = w[0][o[0]];
+        for (int a = 1; a < dim; ++a) r *= w[a][o[a]];
+        return r;
+    }
+
+    /// grad w_ip in grid units (multiply by 1/dx for SI).
+    Vec<T, dim> weight_gradient(const IVec<dim>& o) const {
+        Vec<T, dim> g;
+        for (int a = 0; a < dim; ++a) {
+            T r = dw[a][o[a]];
+            for (int b = 0; b < dim; ++b)
+                if (b != a) r *= w[b][o[b]];
+            g[a] = r;
+        }
+        return g;
+    }
+
+    /// (x_i - x_p) / dx for stencil offset o.
+    Vec<T, dim> offset(const IVec<dim>& o) const { return o.template cast<T>() - frac; }
+};
+
+/// Visit every offset of a support^dim stencil (compile-time dimension, small loops unrolled).
+template <int S, int dim, class F>
+inline void for_each_stencil_offset(F&& f) {
+    IVec<dim> o;
+    if constexpr (dim == 2) {
+        for (int i = 0; i < S; ++i)
+            for (int j = 0; j < S; ++j) {
+                o << i, j;
+                f(o);
+            }
+    } else {
+        for (int i = 0; i < S; ++i)
+            for (int j = 0; j < S; ++j)
+                for (int k = 0; k < S; ++k) {
+                    o << i, j, k;
+                    f(o);
+                }
+    }
+}
+
+/// Calls f(KernelStruct{}) for the run-time kernel choice; dispatch once per stage, not per particle.
+template <class F>
+decltype(auto) dispatch_kernel(KernelType k, F&& f) {
+    switch (k) {
+        case KernelType::linear: return f(LinearKernel{});
+        case KernelType::cubic: return f(CubicKernel{});
+        case KernelType::quadratic: break;
+    }
+    return f(QuadraticKernel{});
+}
+
+}  // namespace matpoint

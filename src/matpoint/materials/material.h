@@ -1,0 +1,96 @@
+#pragma once
+/// The closed list of constitutive models and the Material that holds one of them.
+///
+/// Adding a model: write one header like neo_hookean.h (a struct templated on <T, dim> with Params,
+/// read(), name, psi, first_piola, kirchhoff, wave_speed, ...) and add it to AllModels below. The
+/// model is then readable from JSON, dispatched once per particle batch through std::visit, and
+/// covered by the model tests in tests/materials/test_models.cpp.
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <variant>
+
+#include "matpoint/core/json_reader.h"
+#include "matpoint/materials/fixed_corotated.h"
+#include "matpoint/materials/neo_hookean.h"
+#include "matpoint/materials/volumetric_fluid.h"
+
+namespace matpoint {
+
+template <template <class, int> class... Models>
+struct ModelList {
+    template <class T, int dim>
+    using Variant = std::variant<Models<T, dim>...>;
+    static constexpr int size = sizeof...(Models);
+};
+
+/// Registration: one entry per constitutive model.
+using AllModels = ModelList<VolumetricFluid, NeoHookean, FixedCorotated>;
+
+template <class T, int dim>
+using ModelVariant = typename AllModels::template Variant<T, dim>;
+
+/// Names of the registered models, comma separated (for error messages).
+inline std::string known_model_names() {
+    std::string s;
+    auto add = [&](const char* n) { s += (s.empty() ? "" : ", ") + std::string(n); };
+    [&]<template <class, int> class... Ms>(ModelList<Ms...>) { (add(Ms<double, 2>::name), ...); }(AllModels{});
+    return s;
+}
+
+/// A material: a name, a density [kg/m^3] and one constitutive model with its parameters.
+template <class T, int dim>
+struct Material {
+    std::string name;
+    T density = T(1000);
+    ModelVariant<T, dim> model;
+
+    const char* model_name() const {
+        return std::visit([](const auto& m) { return std::decay_t<decltype(m)>::name; }, model);
+    }
+    bool uses_F() const {
+        return std::visit([](const auto& m) { return std::decay_t<decltype(m)>::uses_F; }, model);
+    }
+    bool requires_positive_J() const {
+        return std::visit([](const auto& m) { return std::decay_t<decltype(m)>::requires_positive_J; }, model);
+    }
+
+    /// Largest stable explicit step on a grid of spacing dx [Jiang et al. 2016, course notes sec. 9]:
+    /// dt <= cfl dx / c with c the material's wave speed, and dt <= dx^2 / (2 dim nu) for viscosity.
+    T stable_dt(T dx, T cfl) const {
+        return std::visit(
+            [&](const auto& m) {
+                T dt = cfl * dx / m.wave_speed(density);
+                const T nu = m.kinematic_viscosity(density);
+                if (nu > T(0)) dt = std::min(dt, dx * dx / (T(2 * dim) * nu));
+                return dt;
+            },
+            model);
+    }
+};
+
+/// Reads a material object (the model name and its parameters). `density` [kg/m^3] is required.
+template <class T, int dim>
+Material<T, dim> read_material(JsonReader& r, const std::string& name) {
+    Material<T, dim> mat;
+    mat.name = name;
+    const std::string model = r.string("model");
+    r.string_or("description", "");
+    mat.density = T(r.positive("density"));
+    bool found = false;
+    [&]<template <class, int> class... Ms>(ModelList<Ms...>) {
+        (
+            [&] {
+                if (!found && model == Ms<T, dim>::name) {
+                    mat.model = Ms<T, dim>(Ms<T, dim>::read(r));
+                    found = true;
+                }
+            }(),
+            ...);
+    }(AllModels{});
+    if (!found) r.fail("model", "unknown model \"" + model + "\" (known: " + known_model_names() + ")");
+    r.finish();
+    return mat;
+}
+
+}  // namespace matpoint

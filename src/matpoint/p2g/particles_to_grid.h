@@ -1,0 +1,99 @@
+#pragma once
+/// (1) P2G: scatter mass, momentum and the internal force from particles to grid nodes.
+///
+///   m_i      = sum_p w_ip m_p
+///   (mv)_i   = sum_p w_ip m_p (v_p + C_p (x_i - x_p))        (C_p term for APIC only)
+///              - dt sum_p V0_p tau_p g_ip                      (internal force, MLS-MPM)
+/// with g_ip the kernel's gradient weight (bspline.h): for quadratic B-splines
+/// g_ip = 4/dx^2 w_ip (x_i - x_p), so f_i = -V0 (4/dx^2) tau_p (x_i - x_p) w_ip [Hu et al. 2018].
+/// tau = P F^T is the Kirchhoff stress [Pa]. For FLIP the force-free momentum goes to the old
+/// velocity array as well. The scatter runs block colour by block colour (sparse_grid.h): race-free
+/// without atomics, and bitwise identical for any thread count.
+#include <variant>
+#include <vector>
+
+#include <tbb/parallel_for.h>
+
+#include "matpoint/grid/sparse_grid.h"
+#include "matpoint/kernels/bspline.h"
+#include "matpoint/materials/material.h"
+#include "matpoint/particles/particle_set.h"
+#include "matpoint/step/plan.h"
+
+namespace matpoint {
+
+/// Calls f(model, begin, end) for each run of equal material index in [begin, end): models are
+/// dispatched once per batch, never per particle.
+template <class T, int dim, class F>
+void for_each_material_run(const ParticleSet<T, dim>& p, const std::vector<Material<T, dim>>& materials,
+                           std::uint32_t begin, std::uint32_t end, F&& f) {
+    for (std::uint32_t i = begin; i < end;) {
+        const std::int32_t mat = p.material[i];
+        std::uint32_t j = i + 1;
+        while (j < end && p.material[j] == mat) ++j;
+        std::visit([&](const auto& model) { f(model, i, j); }, materials[mat].model);
+        i = j;
+    }
+}
+
+/// Kirchhoff stress times reference volume, V0_p tau_p [N m], for every particle.
+template <class T, int dim>
+void compute_stress(const ParticleSet<T, dim>& p, const std::vector<Material<T, dim>>& materials,
+                    const SparseGrid<T, dim>& grid, std::vector<Mat<T, dim>>& V0_tau) {
+    V0_tau.resize(p.size());
+    const auto& blocks = grid.particle_blocks();
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks.size()), [&](const auto& r) {
+        for (std::size_t b = r.begin(); b != r.end(); ++b) {
+            for_each_material_run(p, materials, blocks[b].begin, blocks[b].end,
+                                  [&](const auto& model, std::uint32_t i0, std::uint32_t i1) {
+                                      for (std::uint32_t i = i0; i < i1; ++i)
+                                          V0_tau[i] = p.V0[i] * model.kirchhoff(p.F[i], p.J[i], p.C[i]);
+                                  });
+        }
+    });
+}
+
+template <class Kernel, class T, int dim>
+void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Mat<T, dim>>& V0_tau,
+                       const StepPlan<T, dim>& plan, T dt, SparseGrid<T, dim>& grid) {
+    constexpr int S = Kernel::support;
+    const T dx = grid.dx();
+    const T inv_dx = grid.inv_dx();
+    const bool apic = plan.transfer == Transfer::apic;
+    const bool keep_old = plan.keep_old_velocity;
+    auto& mass = grid.mass();
+    auto& mv = grid.velocity();
+    auto& mv_old = grid.old_velocity();
+    const auto& blocks = grid.particle_blocks();
+
+    auto scatter_block = [&](std::size_t pb) {
+        for (std::uint32_t i = blocks[pb].begin; i < blocks[pb].end; ++i) {
+            const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
+            const T mp = p.m[i];
+            const Vec<T, dim> mvp = mp * p.v[i];
+            const Mat<T, dim> stress = -dt * V0_tau[i];  // -dt V0 tau [N m s]
+            // Affine part acting on (x_i - x_p) [m]: APIC m C, plus the MLS force term.
+            Mat<T, dim> Q = apic ? Mat<T, dim>(mp * p.C[i]) : Mat<T, dim>::Zero();
+            if constexpr (Kernel::mls) Q += T(Kernel::inertia_inverse) * inv_dx * inv_dx * stress;
+            for_each_stencil_offset<S, dim>([&](const IVec<dim>& o) {
+                const std::size_t n = grid.node_index(pb, s.base + o);
+                const T w = s.weight(o);
+                const Vec<T, dim> d = s.offset(o) * dx;
+                Vec<T, dim> dmv = w * (mvp + Q * d);
+                if constexpr (!Kernel::mls) dmv += stress * (s.weight_gradient(o) * inv_dx);
+                mass[n] += w * mp;
+                mv[n] += dmv;
+                if (keep_old) mv_old[n] += w * mvp;
+            });
+        }
+    };
+
+    for (int c = 0; c < SparseGrid<T, dim>::neighbours; ++c) {
+        const auto& list = grid.colour(c);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, list.size()), [&](const auto& r) {
+            for (std::size_t k = r.begin(); k != r.end(); ++k) scatter_block(list[k]);
+        });
+    }
+}
+
+}  // namespace matpoint

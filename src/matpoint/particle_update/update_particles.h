@@ -1,0 +1,87 @@
+#pragma once
+/// (4) Particle update: deformation, position, and the checks that stop a run before it turns
+/// into NaN.
+///   solids (uses_F): F <- (I + dt C) F, J = det F
+///   fluids:          J <- (1 + dt tr C) J
+///   all:             x <- x + dt v, clamped into the domain [min, max]
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <tbb/parallel_for.h>
+
+#include "matpoint/core/format.h"
+#include "matpoint/grid/sparse_grid.h"
+#include "matpoint/materials/material.h"
+#include "matpoint/p2g/particles_to_grid.h"
+#include "matpoint/particles/particle_set.h"
+#include "matpoint/step/plan.h"
+
+namespace matpoint {
+
+/// First particle (in storage order) that failed a check, if any.
+struct ParticleFailure {
+    std::int64_t index = -1;  ///< storage index, -1: none
+    std::string what;         ///< "J = -0.03" or "x is not finite"
+};
+
+/// Returns the failure of the lowest storage index (deterministic for any thread count) and the
+/// largest particle speed [m/s] for the next time step.
+template <class T, int dim>
+ParticleFailure update_particles(ParticleSet<T, dim>& p, const std::vector<Material<T, dim>>& materials,
+                                 const SparseGrid<T, dim>& grid, const Domain<T, dim>& domain, T dt,
+                                 T& max_speed) {
+    const auto& blocks = grid.particle_blocks();
+    std::vector<std::int64_t> failed(blocks.size(), -1);
+    std::vector<T> speed(blocks.size(), T(0));
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks.size()), [&](const auto& range) {
+        for (std::size_t pb = range.begin(); pb != range.end(); ++pb) {
+            T vmax2 = T(0);
+            for_each_material_run(p, materials, blocks[pb].begin, blocks[pb].end,
+                                  [&](const auto& model, std::uint32_t i0, std::uint32_t i1) {
+                using Model = std::decay_t<decltype(model)>;
+                for (std::uint32_t i = i0; i < i1; ++i) {
+                    if constexpr (Model::uses_F) {
+                        Mat<T, dim> A = dt * p.C[i];
+                        A.diagonal().array() += T(1);
+                        p.F[i] = A * p.F[i];
+                        p.J[i] = p.F[i].determinant();
+                    } else {
+                        p.J[i] *= T(1) + dt * p.C[i].trace();
+                    }
+                    const T v2 = p.v[i].squaredNorm();
+                    bool ok = std::isfinite(v2) && std::isfinite(p.J[i]);
+                    if constexpr (Model::requires_positive_J) ok = ok && p.J[i] > T(0);
+                    if (!ok && failed[pb] < 0) failed[pb] = i;
+                    vmax2 = std::max(vmax2, v2);
+                    p.x[i] += dt * p.v[i];
+                    p.x[i] = p.x[i].cwiseMax(domain.min).cwiseMin(domain.max);
+                }
+            });
+            speed[pb] = vmax2;
+        }
+    });
+    T vmax2 = T(0);
+    for (T s : speed) vmax2 = std::max(vmax2, s);
+    max_speed = std::sqrt(vmax2);
+
+    ParticleFailure f;
+    for (std::int64_t k : failed)
+        if (k >= 0) {
+            f.index = k;
+            break;
+        }
+    if (f.index >= 0) {
+        const std::size_t i = std::size_t(f.index);
+        const double v2 = double(p.v[i].squaredNorm());
+        if (!std::isfinite(v2))
+            f.what = "|v| = " + format_number(std::sqrt(v2));
+        else
+            f.what = "J = " + format_number(double(p.J[i]));
+    }
+    return f;
+}
+
+}  // namespace matpoint

@@ -1,0 +1,69 @@
+#pragma once
+/// Struct-of-arrays particle set.
+#include <cstdint>
+#include <numeric>
+#include <vector>
+
+#include "matpoint/core/types.h"
+
+namespace matpoint {
+
+/// Every attribute is one array of length size(). Units: x [m], v [m/s], m [kg], V0 [m^3] (reference
+/// volume, at J = 1), F [-] deformation gradient, J = det F [-], C [1/s] APIC affine matrix (also the
+/// velocity gradient used to update F), material: index into the simulation's materials, body: index
+/// into its bodies, id: stable 64-bit identifier that survives every reordering.
+///
+/// Fluid models read only J; their F stays at the identity (see Material::uses_F).
+template <class T, int dim>
+struct ParticleSet {
+    std::vector<Vec<T, dim>> x;
+    std::vector<Vec<T, dim>> v;
+    std::vector<T> m;
+    std::vector<T> V0;
+    std::vector<Mat<T, dim>> F;
+    std::vector<T> J;
+    std::vector<Mat<T, dim>> C;
+    std::vector<std::int32_t> material;
+    std::vector<std::int32_t> body;
+    std::vector<std::int64_t> id;
+
+    std::size_t size() const { return x.size(); }
+
+    void push_back(const Vec<T, dim>& xp, const Vec<T, dim>& vp, T mp, T V0p, T Jp, std::int32_t mat,
+                   std::int32_t bod) {
+        x.push_back(xp);
+        v.push_back(vp);
+        m.push_back(mp);
+        V0.push_back(V0p);
+        F.push_back(Mat<T, dim>::Identity());
+        J.push_back(Jp);
+        C.push_back(Mat<T, dim>::Zero());
+        material.push_back(mat);
+        body.push_back(bod);
+        id.push_back(static_cast<std::int64_t>(id.size()));
+    }
+
+    /// Reorder every attribute so that new position k holds old particle perm[k].
+    void permute(const std::vector<std::uint32_t>& perm) {
+        apply(x, perm);
+        apply(v, perm);
+        apply(m, perm);
+        apply(V0, perm);
+        apply(F, perm);
+        apply(J, perm);
+        apply(C, perm);
+        apply(material, perm);
+        apply(body, perm);
+        apply(id, perm);
+    }
+
+private:
+    template <class A>
+    static void apply(std::vector<A>& a, const std::vector<std::uint32_t>& perm) {
+        std::vector<A> out(a.size());
+        for (std::size_t k = 0; k < perm.size(); ++k) out[k] = a[perm[k]];
+        a.swap(out);
+    }
+};
+
+}  // namespace matpoint

@@ -1,0 +1,339 @@
+#include "matpoint/scene/scene_loader.h"
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+
+#include "matpoint/core/errors.h"
+#include "matpoint/core/format.h"
+#include "matpoint/core/json_reader.h"
+#include "matpoint/geometry/shapes.h"
+
+namespace matpoint {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+json read_json_file(const std::string& path) {
+    std::ifstream in(path);
+    if (!in) throw InputError(path + ": cannot open file");
+    try {
+        return json::parse(in);
+    } catch (const json::parse_error& e) {
+        std::string what = e.what();
+        const auto k = what.find("parse error");
+        throw InputError(path + ": invalid JSON: " + (k == std::string::npos ? what : what.substr(k)));
+    }
+}
+
+template <int dim>
+Vec<double, dim> read_vec(JsonReader& r, const std::string& key) {
+    const std::vector<double> v = r.numbers(key, dim);
+    Vec<double, dim> out;
+    for (int a = 0; a < dim; ++a) out[a] = v[std::size_t(a)];
+    return out;
+}
+
+template <int dim>
+Vec<double, dim> read_vec_or(JsonReader& r, const std::string& key, const Vec<double, dim>& fallback) {
+    if (!r.has(key)) {
+        r.allow(key);
+        return fallback;
+    }
+    return read_vec<dim>(r, key);
+}
+
+std::string vec_text(const double* v, int n) {
+    std::string s = "[";
+    for (int a = 0; a < n; ++a) s += (a ? ", " : "") + format_number(v[a]);
+    return s + "]";
+}
+
+template <int dim>
+Shape<dim> read_shape(JsonReader r) {
+    Shape<dim> s;
+    const std::string type = r.choice("type", {"box", "sphere"}, nullptr);
+    if (type == "box") {
+        s.type = ShapeType::box;
+        s.min = read_vec<dim>(r, "min");
+        s.max = read_vec<dim>(r, "max");
+        if ((s.max.array() <= s.min.array()).any())
+            r.fail("max", "every component must exceed min: min " + vec_text(s.min.data(), dim) + ", max " +
+                              vec_text(s.max.data(), dim));
+    } else {
+        s.type = ShapeType::sphere;
+        s.center = read_vec<dim>(r, "center");
+        s.radius = r.positive("radius");
+    }
+    r.finish();
+    return s;
+}
+
+/// Named materials: <scene dir>/materials/NAME.json first, then material_search_dir()/NAME.json.
+std::string find_material_file(const std::string& scene_file, const std::string& name) {
+    const fs::path local = fs::path(scene_file).parent_path() / "materials" / (name + ".json");
+    if (fs::exists(local)) return local.string();
+    const fs::path global = fs::path(material_search_dir()) / (name + ".json");
+    if (fs::exists(global)) return global.string();
+    return {};
+}
+
+std::string known_materials(const std::string& scene_file) {
+    std::set<std::string> names;
+    for (const fs::path& dir : {fs::path(scene_file).parent_path() / "materials", fs::path(material_search_dir())}) {
+        std::error_code ec;
+        for (const auto& e : fs::directory_iterator(dir, ec))
+            if (e.path().extension() == ".json") names.insert(e.path().stem().string());
+    }
+    std::string s;
+    for (const auto& n : names) s += (s.empty() ? "" : ", ") + n;
+    return s;
+}
+
+struct MaterialTable {
+    std::map<std::string, int> index;  // by name
+};
+
+template <int dim>
+LoadedScene<dim> build(json scene, const std::string& file) {
+    using Sim = Simulation<double, dim>;
+    LoadedScene<dim> out;
+    out.info.file = file;
+    out.info.dim = dim;
+    JsonReader root(scene, file);
+    root.integer("dim");
+    out.info.name = root.string_or("name", fs::path(file).stem().string());
+    root.string_or("description", "");
+    json resolved = scene;
+
+    // ---- domain, grid, time -------------------------------------------------------------------
+    JsonReader dom = root.object("domain");
+    Domain<double, dim> domain;
+    domain.min = read_vec<dim>(dom, "min");
+    domain.max = read_vec<dim>(dom, "max");
+    if ((domain.max.array() <= domain.min.array()).any()) dom.fail("max", "every component must exceed min");
+    const std::string boundary = dom.choice("boundary", {"sticky", "slip", "separate"}, "slip");
+    domain.boundary = boundary == "sticky" ? BoundaryMode::sticky
+                      : boundary == "slip" ? BoundaryMode::slip
+                                           : BoundaryMode::separate;
+    domain.friction = dom.positive_or("friction", 0.0, true);
+    dom.finish();
+    resolved["domain"]["boundary"] = boundary;
+    resolved["domain"]["friction"] = domain.friction;
+
+    const double dx = root.positive("dx");
+    for (int a = 0; a < dim; ++a) {
+        const double cells = (domain.max[a] - domain.min[a]) / dx;
+        if (cells < 2) root.fail("dx", "domain is less than 2 cells wide along axis " + std::to_string(a));
+        if (cells / SparseGrid<double, dim>::block_width + 2 > double(morton_max_coordinate<dim>()))
+            root.fail("dx", "too many cells along axis " + std::to_string(a) + " for the block index");
+    }
+    const Vec<double, dim> gravity = read_vec_or<dim>(root, "gravity", Vec<double, dim>::Zero());
+    out.info.end_time = root.positive("end_time");
+    out.info.frame_rate = root.positive_or("frame_rate", 30.0);
+    resolved["gravity"] = std::vector<double>(gravity.data(), gravity.data() + dim);
+    resolved["frame_rate"] = out.info.frame_rate;
+
+    // ---- solver -------------------------------------------------------------------------------
+    SolverSettings solver;
+    if (root.has("solver")) {
+        JsonReader s = root.object("solver");
+        const std::string transfer = s.choice("transfer", {"pic", "flip", "apic"}, "apic");
+        solver.transfer = transfer == "pic" ? Transfer::pic : transfer == "flip" ? Transfer::flip : Transfer::apic;
+        solver.flip_ratio = s.number_or("flip_ratio", 0.95);
+        if (solver.flip_ratio < 0 || solver.flip_ratio > 1)
+            s.fail("flip_ratio", "must lie in [0, 1], got " + format_number(solver.flip_ratio));
+        const std::string kernel = s.choice("kernel", {"linear", "quadratic", "cubic"}, "quadratic");
+        solver.kernel = kernel == "linear" ? KernelType::linear
+                        : kernel == "cubic" ? KernelType::cubic
+                                            : KernelType::quadratic;
+        solver.cfl = s.positive_or("cfl", 0.4);
+        if (solver.cfl > 1) s.fail("cfl", "must be at most 1 for explicit MPM, got " + format_number(solver.cfl));
+        solver.dt_max = s.positive_or("dt_max", 1e-3);
+        solver.fixed_dt = s.positive_or("dt", 0.0, true);
+        s.finish();
+    } else {
+        root.allow("solver");
+    }
+    resolved["solver"] = {{"transfer", to_string(solver.transfer)},
+                          {"flip_ratio", solver.flip_ratio},
+                          {"kernel", solver.kernel == KernelType::linear  ? "linear"
+                                     : solver.kernel == KernelType::cubic ? "cubic"
+                                                                          : "quadratic"},
+                          {"cfl", solver.cfl},
+                          {"dt_max", solver.dt_max}};
+    if (solver.fixed_dt > 0) resolved["solver"]["dt"] = solver.fixed_dt;
+
+    out.sim = std::make_unique<Sim>(Domain<double, dim>(domain), dx, gravity, solver);
+    Sim& sim = *out.sim;
+
+    // ---- bodies -------------------------------------------------------------------------------
+    std::map<std::string, int> material_index;
+    std::vector<JsonReader> bodies = root.object_array("bodies");
+    if (bodies.empty()) root.fail("bodies", "a scene needs at least one body");
+    std::set<std::string> body_names;
+    for (std::size_t bi = 0; bi < bodies.size(); ++bi) {
+        JsonReader& b = bodies[bi];
+        const std::string name = b.string_or("name", "body" + std::to_string(bi));
+        if (!body_names.insert(name).second) b.fail("name", "duplicate body name \"" + name + "\"");
+
+        // Material: a name (file) or an inline object.
+        int mat = -1;
+        json material_json;
+        const json& mj = b.at("material");
+        if (mj.is_string()) {
+            const std::string mname = mj.get<std::string>();
+            if (mname.empty() || mname.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-") !=
+                                     std::string::npos)
+                b.fail("material", "invalid material name \"" + mname + "\"");
+            auto it = material_index.find(mname);
+            const std::string path = find_material_file(file, mname);
+            if (path.empty())
+                b.fail("material", "unknown material \"" + mname + "\" (known: " + known_materials(file) + ")");
+            material_json = read_json_file(path);
+            if (it != material_index.end()) {
+                mat = it->second;
+            } else {
+                JsonReader mr(material_json, path);
+                mat = sim.add_material(read_material<double, dim>(mr, mname));
+                material_index[mname] = mat;
+            }
+        } else if (mj.is_object()) {
+            material_json = mj;
+            std::string mname = name;
+            while (material_index.count(mname)) mname += "_";
+            JsonReader mr(mj, file, b.pointer_of("material"));
+            mat = sim.add_material(read_material<double, dim>(mr, mname));
+            material_index[mname] = mat;
+        } else {
+            b.fail("material", "expected a material name or an object, got " + mj.dump());
+        }
+        material_json["name"] = sim.materials()[std::size_t(mat)].name;
+        resolved["bodies"][bi]["material"] = material_json;
+        const Material<double, dim>& material = sim.materials()[std::size_t(mat)];
+
+        const Shape<dim> shape = read_shape<dim>(b.object("shape"));
+        const double ppc = b.positive_or("particles_per_cell", double(1 << dim));
+        resolved["bodies"][bi]["particles_per_cell"] = ppc;
+        const Vec<double, dim> v0 = read_vec_or<dim>(b, "velocity", Vec<double, dim>::Zero());
+        AngularVec<double, dim> omega = AngularVec<double, dim>::Zero();
+        if (b.has("angular_velocity")) {
+            if constexpr (dim == 2) {
+                omega[0] = b.number("angular_velocity");
+            } else {
+                omega = read_vec<3>(b, "angular_velocity");
+            }
+        } else {
+            b.allow("angular_velocity");
+        }
+        const std::string initial = b.choice("initial_state", {"rest", "hydrostatic"}, "rest");
+        b.finish();
+
+        const std::string sp = b.pointer_of("shape");
+        if ((shape.bounds_min().array() < domain.min.array()).any() ||
+            (shape.bounds_max().array() > domain.max.array()).any())
+            throw InputError(file + ": " + sp + ": body \"" + name + "\" extends outside the domain");
+        const std::vector<Vec<double, dim>> xs = sample_lattice(shape, dx, ppc);
+        if (xs.empty())
+            throw InputError(file + ": " + sp + ": body \"" + name +
+                             "\" has no particles (shape too small for dx and particles_per_cell)");
+
+        // Volumes are exact: V_p = shape volume / N, so body mass = density x volume.
+        const double Vp = shape.volume() / double(xs.size());
+        Vec<double, dim> centre = Vec<double, dim>::Zero();
+        for (const auto& x : xs) centre += x;
+        centre /= double(xs.size());
+
+        // Hydrostatic start: J = 1 - rho g depth / kappa, depth below the body's top along gravity.
+        double kappa = 0;
+        Vec<double, dim> up = Vec<double, dim>::Zero();
+        double top = 0;
+        if (initial == "hydrostatic") {
+            if (!std::holds_alternative<VolumetricFluid<double, dim>>(material.model))
+                b.fail("initial_state", "\"hydrostatic\" needs a volumetric_fluid material, body \"" + name +
+                                            "\" is " + material.model_name());
+            kappa = std::get<VolumetricFluid<double, dim>>(material.model).kappa;
+            if (gravity.norm() > 0) up = -gravity / gravity.norm();
+            top = -1e300;
+            for (int c = 0; c < (1 << dim); ++c) {  // highest point of the shape along up
+                Vec<double, dim> corner;
+                for (int a = 0; a < dim; ++a) corner[a] = (c >> a) & 1 ? shape.bounds_max()[a] : shape.bounds_min()[a];
+                top = std::max(top, shape.type == ShapeType::box ? up.dot(corner) : up.dot(shape.center) + shape.radius);
+            }
+        }
+        const int body = sim.add_body(name, mat);
+        for (const auto& x : xs) {
+            Vec<double, dim> v = v0;
+            const Vec<double, dim> r = x - centre;
+            if constexpr (dim == 2) {
+                v += omega[0] * Vec<double, 2>(-r[1], r[0]);
+            } else {
+                v += omega.cross(r);
+            }
+            double J = 1;
+            if (kappa > 0) {
+                J = 1 - material.density * gravity.norm() * (top - up.dot(x)) / kappa;
+                if (J <= 0.5)
+                    throw InputError(file + ": " + b.pointer_of("initial_state") + ": body \"" + name +
+                                     "\": hydrostatic compression J = " + format_number(J) +
+                                     " is too large for bulk_modulus " + format_number(kappa));
+            }
+            const double V0 = Vp / J;  // reference volume at J = 1
+            sim.particles().push_back(x, v, material.density * V0, V0, J, mat, body);
+        }
+    }
+    root.finish();
+    sim.refresh_max_speed();
+    out.info.resolved = resolved;
+    return out;
+}
+
+}  // namespace
+
+std::string material_search_dir() {
+    if (const char* env = std::getenv("MATPOINT_MATERIAL_PATH"); env && *env) return env;
+    return MATPOINT_MATERIAL_DIR;
+}
+
+void apply_overrides(json& scene, const std::vector<std::string>& overrides, const std::string& file) {
+    for (const std::string& o : overrides) {
+        const auto eq = o.find('=');
+        if (eq == std::string::npos || o.empty() || o[0] != '/')
+            throw InputError("--set " + o + ": expected /json/pointer=VALUE");
+        const std::string ptr = o.substr(0, eq);
+        const std::string text = o.substr(eq + 1);
+        json value = json::parse(text, nullptr, false);
+        if (value.is_discarded()) value = text;
+        try {
+            json::json_pointer p(ptr);
+            // The parent must exist: a typo in the path is an error, not a new key.
+            if (!p.parent_pointer().empty() && !scene.contains(p.parent_pointer()))
+                throw InputError(file + ": --set " + o + ": " + p.parent_pointer().to_string() + " does not exist");
+            scene[p] = value;
+        } catch (const json::exception& e) {
+            throw InputError(file + ": --set " + o + ": invalid JSON pointer " + ptr);
+        }
+    }
+}
+
+AnyScene load_scene_json(json scene, const std::string& file) {
+    if (!scene.is_object()) throw InputError(file + ": /: expected an object");
+    if (!scene.contains("dim")) throw InputError(file + ": /dim: missing required key (2 or 3)");
+    const json& d = scene["dim"];
+    if (d == 2) return build<2>(std::move(scene), file);
+    if (d == 3) return build<3>(std::move(scene), file);
+    throw InputError(file + ": /dim: expected 2 or 3, got " + d.dump());
+}
+
+AnyScene load_scene(const std::string& path, const std::vector<std::string>& overrides) {
+    json scene = read_json_file(path);
+    apply_overrides(scene, overrides, path);
+    return load_scene_json(std::move(scene), path);
+}
+
+}  // namespace matpoint

@@ -1,0 +1,91 @@
+#pragma once
+/// The simulation state and its time stepping: one explicit MPM step as the data flow
+/// particles -> P2G -> grid update -> G2P -> particle update, and the adaptive time step.
+#include <string>
+#include <vector>
+
+#include "matpoint/core/types.h"
+#include "matpoint/grid/sparse_grid.h"
+#include "matpoint/materials/material.h"
+#include "matpoint/particles/particle_set.h"
+#include "matpoint/step/plan.h"
+
+namespace matpoint {
+
+struct BodyInfo {
+    std::string name;
+    int material = 0;
+};
+
+/// What advance_to() did.
+struct StepSummary {
+    long steps = 0;
+    double dt_min = 0, dt_max = 0;
+};
+
+/// Particle totals: mass [kg], momentum [kg m/s], kinetic energy [J], angular momentum about the
+/// origin [kg m^2/s], including APIC's particle spin m_p D axial(C_p) [Jiang et al. 2015, sec. 5.3].
+template <class T, int dim>
+struct Totals {
+    double mass = 0;
+    Vec<double, dim> momentum = Vec<double, dim>::Zero();
+    double kinetic_energy = 0;
+    AngularVec<double, dim> angular_momentum = AngularVec<double, dim>::Zero();
+};
+
+template <class T, int dim>
+class Simulation {
+public:
+    Simulation(const Domain<T, dim>& domain, T dx, const Vec<T, dim>& gravity, const SolverSettings& solver);
+
+    // ---- set-up -------------------------------------------------------------------------------
+    int add_material(const Material<T, dim>& m);
+    int add_body(const std::string& name, int material);
+    ParticleSet<T, dim>& particles() { return m_particles; }
+
+    // ---- stepping -----------------------------------------------------------------------------
+    /// dt = min(cfl dx / max|v_p|, each material's stable dt, dt_max, t_end - t), or the fixed
+    /// `solver.dt` (still cut at t_end).
+    T next_dt(T t_end) const;
+    /// One explicit MPM step of size dt. Throws SimulationError when a particle fails a check.
+    void advance_one_step(T dt);
+    /// Steps until time() == t_end.
+    StepSummary advance_to(T t_end);
+
+    // ---- state --------------------------------------------------------------------------------
+    const ParticleSet<T, dim>& particles() const { return m_particles; }
+    const std::vector<Material<T, dim>>& materials() const { return m_materials; }
+    const std::vector<BodyInfo>& bodies() const { return m_bodies; }
+    const SparseGrid<T, dim>& grid() const { return m_grid; }
+    SparseGrid<T, dim>& grid() { return m_grid; }
+    const StepPlan<T, dim>& plan() const { return m_plan; }
+    const SolverSettings& solver() const { return m_solver; }
+    const Domain<T, dim>& domain() const { return m_domain; }
+    T dx() const { return m_dx; }
+    T time() const { return m_time; }
+    long step_index() const { return m_step; }
+    Totals<T, dim> totals() const;
+    /// Recomputes max |v_p| (after particles were changed from outside the step).
+    void refresh_max_speed();
+
+    /// Transfer stages on their own (tests): P2G only, and G2P from the current grid.
+    void transfer_to_grid(T dt);
+    void transfer_to_particles();
+
+private:
+    Domain<T, dim> m_domain;
+    T m_dx;
+    SolverSettings m_solver;
+    StepPlan<T, dim> m_plan;
+    ParticleSet<T, dim> m_particles;
+    std::vector<Material<T, dim>> m_materials;
+    std::vector<BodyInfo> m_bodies;
+    SparseGrid<T, dim> m_grid;
+    std::vector<Mat<T, dim>> m_V0_tau;  ///< scratch: V0 tau per particle
+    T m_time = T(0);
+    long m_step = 0;
+    T m_max_speed = T(0);
+    T m_material_dt = T(0);  ///< min over materials of their stable dt
+};
+
+}  // namespace matpoint

@@ -1,0 +1,22 @@
+find_package(Catch2 2.13 REQUIRED)
+include(Catch)
+
+add_executable(matpoint_tests
+  main.cpp
+  kernels/test_bspline.cpp
+  materials/test_models.cpp
+  p2g/test_particles_to_grid.cpp
+  step/test_simulation.cpp
+  scene/test_scene_loader.cpp
+  io/test_particle_cache.cpp
+  app/test_run_command.cpp)
+target_link_libraries(matpoint_tests PRIVATE matpoint_app matpoint::warnings Catch2::Catch2)
+target_compile_definitions(matpoint_tests PRIVATE
+  MATPOINT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  MATPOINT_BINARY="$<TARGET_FILE:matpoint>")
+add_dependencies(matpoint_tests matpoint)
+
+# One ctest test per Catch2 test case; [slow] cases are registered but labelled, so that
+# `ctest -LE slow` leaves them out.
+catch_discover_tests(matpoint_tests TEST_SPEC "~[slow]" PROPERTIES TIMEOUT 600)
+catch_discover_tests(matpoint_tests TEST_SPEC "[slow]" TEST_PREFIX "slow:" PROPERTIES LABELS slow TIMEOUT 1800)

@@ -1,0 +1,109 @@
+// End to end: `matpoint run` writes particles.h5 (layout checked through the HDF5 C API),
+// particles.xdmf, stats.csv and scene.resolved.json; exit codes for bad input and failure.
+#include <catch2/catch.hpp>
+
+#include <hdf5.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "matpoint/io/particle_cache.h"
+#include "matpoint/io/stats_writer.h"
+
+using namespace matpoint;
+namespace fs = std::filesystem;
+
+namespace {
+
+int run_matpoint(const std::string& args, std::string* err = nullptr) {
+    const fs::path log = fs::temp_directory_path() / "matpoint_test_stderr.txt";
+    const std::string cmd = std::string(MATPOINT_BINARY) + " " + args + " 2> " + log.string() + " > /dev/null";
+    const int status = std::system(cmd.c_str());
+    if (err) {
+        std::ifstream in(log);
+        std::stringstream s;
+        s << in.rdbuf();
+        *err = s.str();
+    }
+    return WEXITSTATUS(status);
+}
+
+fs::path write_scene(const std::string& name, const std::string& text) {
+    const fs::path p = fs::temp_directory_path() / name;
+    std::ofstream(p) << text;
+    return p;
+}
+
+const char* small_scene = R"({
+  "dim": 2, "domain": {"min": [0, 0], "max": [0.5, 0.5]}, "dx": 0.025, "gravity": [0, -9.81],
+  "end_time": 0.1, "frame_rate": 20,
+  "bodies": [{"name": "water", "material": "water_fast", "shape": {"type": "box", "min": [0, 0], "max": [0.2, 0.2]}},
+             {"name": "jelly", "material": "jelly", "shape": {"type": "sphere", "center": [0.35, 0.3], "radius": 0.06}}]
+})";
+
+}  // namespace
+
+TEST_CASE("end to end: matpoint run writes the cache layout, the sidecar and stats", "[app][2d]") {
+    const fs::path scene = write_scene("matpoint_e2e.json", small_scene);
+    const fs::path out = fs::temp_directory_path() / "matpoint_e2e_out";
+    fs::remove_all(out);
+    std::string err;
+    REQUIRE(run_matpoint("run " + scene.string() + " --out " + out.string(), &err) == 0);
+    INFO(err);
+    const std::string h5 = (out / "particles.h5").string();
+    REQUIRE(fs::exists(h5));
+    CHECK(fs::exists(out / "particles.xdmf"));
+    CHECK(fs::exists(out / "scene.resolved.json"));
+    CHECK(frame_count(h5) == 3);  // initial state + 2 frames
+
+    // Root attributes through the C API
+    hid_t file = H5Fopen(h5.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    REQUIRE(file >= 0);
+    int dim = 0;
+    double dx = 0;
+    hid_t a = H5Aopen(file, "dim", H5P_DEFAULT);
+    H5Aread(a, H5T_NATIVE_INT, &dim);
+    H5Aclose(a);
+    a = H5Aopen(file, "dx", H5P_DEFAULT);
+    H5Aread(a, H5T_NATIVE_DOUBLE, &dx);
+    H5Aclose(a);
+    CHECK(dim == 2);
+    CHECK(dx == 0.025);
+    CHECK(H5Aexists(file, "scene") > 0);
+    CHECK(H5Aexists(file, "materials") > 0);
+    for (const char* ds : {"/frames/000002/position", "/frames/000002/velocity", "/frames/000002/mass",
+                           "/frames/000002/J", "/frames/000002/material", "/frames/000002/id"})
+        CHECK(H5Lexists(file, ds, H5P_DEFAULT) > 0);
+    H5Fclose(file);
+
+    const FrameData f0 = read_frame(h5, 0), f2 = read_frame(h5, 2);
+    CHECK(f2.time == Approx(0.1));
+    CHECK(f2.n == f0.n);
+    double m0 = 0, m2 = 0, y0 = 0, y2 = 0;
+    for (std::size_t i = 0; i < f0.n; ++i) m0 += f0.mass[i], m2 += f2.mass[i], y0 += f0.position[2 * i + 1],
+                                           y2 += f2.position[2 * i + 1];
+    CHECK(m2 == m0);
+    CHECK(y2 < y0);  // things fell
+
+    // stats.csv: header and one row per frame
+    std::ifstream in(out / "stats.csv");
+    std::string header, line;
+    std::getline(in, header);
+    std::string expected;
+    for (const auto& c : StatsWriter::columns(2)) expected += (expected.empty() ? "" : ",") + c;
+    CHECK(header == expected);
+    int rows = 0;
+    while (std::getline(in, line)) ++rows;
+    CHECK(rows == 3);
+}
+
+TEST_CASE("end to end: exit code 2 with a one-line error for bad input", "[app]") {
+    const fs::path scene = write_scene("matpoint_bad.json", R"({"dim": 2, "dx": 0.1})");
+    std::string err;
+    CHECK(run_matpoint("run " + scene.string() + " --out /tmp/matpoint_bad_out", &err) == 2);
+    CHECK(err == "matpoint: error: " + scene.string() + ": /domain: missing required key\n");
+    CHECK(run_matpoint("run /no/such/scene.json", &err) == 2);
+    CHECK(run_matpoint("frobnicate", &err) == 2);
+}

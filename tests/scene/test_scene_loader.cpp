@@ -1,0 +1,96 @@
+// Scene contract: keys, defaults, exact body volumes, --set overrides, and one-line errors that
+// name the file and the JSON pointer.
+#include <catch2/catch.hpp>
+
+#include <numbers>
+
+#include "matpoint/core/errors.h"
+#include "matpoint/scene/scene_loader.h"
+
+using namespace matpoint;
+using nlohmann::json;
+
+namespace {
+
+json dam_break() {
+    return json::parse(R"({
+      "dim": 2,
+      "domain": {"min": [0, 0], "max": [1, 1], "boundary": "slip", "friction": 0.0},
+      "dx": 0.02, "gravity": [0, -9.81], "end_time": 0.1, "frame_rate": 30,
+      "solver": {"transfer": "apic", "flip_ratio": 0.95, "kernel": "quadratic", "cfl": 0.4, "dt_max": 1e-3},
+      "bodies": [
+        {"name": "water", "material": "water_fast", "particles_per_cell": 4, "velocity": [0, 0],
+         "shape": {"type": "box", "min": [0, 0], "max": [0.3, 0.6]}},
+        {"name": "jelly", "material": {"model": "neo_hookean", "density": 1000, "youngs_modulus": 5e4, "poisson_ratio": 0.3},
+         "shape": {"type": "sphere", "center": [0.7, 0.5], "radius": 0.1}, "particles_per_cell": 4, "angular_velocity": 1.5}
+      ]})");
+}
+
+std::string error_of(json j, const std::vector<std::string>& overrides = {}) {
+    try {
+        apply_overrides(j, overrides, "scene.json");
+        load_scene_json(j, MATPOINT_SOURCE_DIR "/scenes/test.json");
+    } catch (const InputError& e) {
+        return e.what();
+    }
+    return "";
+}
+
+}  // namespace
+
+TEST_CASE("scene: bodies get exact mass = density x volume and the angular velocity about their centre",
+          "[scene][2d]") {
+    AnyScene any = load_scene_json(dam_break(), MATPOINT_SOURCE_DIR "/scenes/test.json");
+    auto& s = std::get<LoadedScene<2>>(any);
+    const auto& p = s.sim->particles();
+    double m_water = 0, m_jelly = 0;
+    Vec<double, 2> c = Vec<double, 2>::Zero();
+    double L = 0, I = 0;
+    std::size_t n_jelly = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        if (p.body[i] == 0) m_water += p.m[i];
+        if (p.body[i] == 1) m_jelly += p.m[i], c += p.x[i], ++n_jelly;
+    }
+    c /= double(n_jelly);
+    for (std::size_t i = 0; i < p.size(); ++i)
+        if (p.body[i] == 1) {
+            const Vec<double, 2> r = p.x[i] - c;
+            L += p.m[i] * (r[0] * p.v[i][1] - r[1] * p.v[i][0]);
+            I += p.m[i] * r.squaredNorm();
+        }
+    CHECK(m_water == Approx(1000 * 0.3 * 0.6).epsilon(1e-12));
+    CHECK(m_jelly == Approx(1000 * std::numbers::pi * 0.01).epsilon(1e-12));
+    CHECK(L / I == Approx(1.5).epsilon(1e-12));
+    CHECK(s.info.resolved["bodies"][0]["material"]["model"] == "volumetric_fluid");
+    CHECK(s.sim->materials().size() == 2);
+}
+
+TEST_CASE("scene: --set overrides by JSON pointer, strings taken as plain strings", "[scene]") {
+    json j = dam_break();
+    apply_overrides(j, {"/solver/transfer=pic", "/dx=0.05", "/bodies/0/velocity=[1, 0]"}, "s.json");
+    CHECK(j["solver"]["transfer"] == "pic");
+    CHECK(j["dx"] == 0.05);
+    CHECK(j["bodies"][0]["velocity"][0] == 1);
+    CHECK_THROWS_AS(apply_overrides(j, {"/nosuch/key=1"}, "s.json"), InputError);
+    CHECK_THROWS_AS(apply_overrides(j, {"dx=1"}, "s.json"), InputError);
+}
+
+TEST_CASE("scene: bad input is one line naming the file and the JSON pointer", "[scene]") {
+    const std::string f = MATPOINT_SOURCE_DIR "/scenes/test.json: ";
+    CHECK(error_of(dam_break(), {"/bodies/1/material/model=\"neohookean\""}) ==
+          f + "/bodies/1/material/model: unknown model \"neohookean\" (known: volumetric_fluid, neo_hookean, fixed_corotated)");
+    CHECK(error_of(dam_break(), {"/solver/transfer=apci"}) ==
+          f + "/solver/transfer: unknown value \"apci\" (known: pic, flip, apic)");
+    CHECK(error_of(dam_break(), {"/dx=-1"}) == f + "/dx: expected a positive number, got -1");
+    CHECK(error_of(dam_break(), {"/dim=4"}) == f + "/dim: expected 2 or 3, got 4");
+    CHECK(error_of(dam_break(), {"/bodies/0/shape/max=[0.3]"}) ==
+          f + "/bodies/0/shape/max: expected an array of 2 numbers, got [0.3]");
+    CHECK(error_of(dam_break(), {"/solver/kernal=\"cubic\""}).find(f + "/solver/kernal: unknown key \"kernal\"") == 0);
+    CHECK(error_of(dam_break(), {"/bodies/0/material=\"lava\""}).find(f + "/bodies/0/material: unknown material \"lava\" (known: ") == 0);
+    CHECK(error_of(dam_break(), {"/bodies/0/shape/max=[1.3, 0.6]"}) ==
+          f + "/bodies/0/shape: body \"water\" extends outside the domain");
+    CHECK(error_of(dam_break(), {"/bodies/1/initial_state=\"hydrostatic\""}).find(
+              f + "/bodies/1/initial_state: \"hydrostatic\" needs a volumetric_fluid material") == 0);
+    for (const std::string& e : {error_of(dam_break(), {"/solver/cfl=0"}), error_of(dam_break(), {"/end_time=\"soon\""})})
+        CHECK(e.find('\n') == std::string::npos);
+}

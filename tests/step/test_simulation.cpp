@@ -1,0 +1,264 @@
+// Whole-step physics checks, each against a named reference.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <tbb/global_control.h>
+
+#include "../helpers.h"
+#include "matpoint/core/errors.h"
+#include "matpoint/scene/scene_loader.h"
+
+using namespace matpoint;
+
+namespace {
+
+template <int dim>
+Simulation<double, dim> make_sim(double dx, const Vec<double, dim>& g, SolverSettings s = {},
+                                 BoundaryMode mode = BoundaryMode::slip) {
+    Domain<double, dim> d;
+    d.min = Vec<double, dim>::Zero();
+    d.max = Vec<double, dim>::Ones();
+    d.boundary = mode;
+    return Simulation<double, dim>(d, dx, g, s);
+}
+
+const char* jelly = R"({"model": "neo_hookean", "density": 1000, "youngs_modulus": 1e5, "poisson_ratio": 0.3})";
+
+template <int dim>
+Vec<double, dim> centre_of_mass(const Simulation<double, dim>& sim) {
+    Vec<double, dim> c = Vec<double, dim>::Zero();
+    double m = 0;
+    for (std::size_t i = 0; i < sim.particles().size(); ++i) {
+        c += sim.particles().m[i] * sim.particles().x[i];
+        m += sim.particles().m[i];
+    }
+    return c / m;
+}
+
+template <int dim>
+void free_fall(Transfer transfer) {
+    Vec<double, dim> g = Vec<double, dim>::Zero();
+    g[1] = -9.81;
+    SolverSettings s;
+    s.transfer = transfer;
+    s.fixed_dt = 1e-3;
+    Simulation<double, dim> sim = make_sim<dim>(0.02, g, s);
+    const int mat = sim.add_material(test::material_from<dim>(jelly));
+    Vec<double, dim> lo = Vec<double, dim>::Constant(0.4), hi = Vec<double, dim>::Constant(0.5);
+    lo[1] = 0.8;
+    hi[1] = 0.9;
+    test::add_body<dim>(sim, "block", mat, test::box<dim>(lo, hi), 4, Vec<double, dim>::Zero());
+    const Vec<double, dim> c0 = centre_of_mass(sim);
+    const int n = 200;
+    const double dt = 1e-3;
+    for (int k = 0; k < n; ++k) sim.advance_one_step(dt);
+    const double t = n * dt;
+    // Discrete symplectic Euler: v_k = k g dt, x_n = x_0 + g dt^2 n (n + 1) / 2.
+    const double y_discrete = c0[1] + g[1] * dt * dt * n * (n + 1) / 2.0;
+    const Vec<double, dim> c = centre_of_mass(sim);
+    INFO("dim " << dim << " transfer " << to_string(transfer));
+    CHECK(std::abs(c[1] - y_discrete) < 1e-12);
+    for (int a = 0; a < dim; ++a)
+        if (a != 1) CHECK(std::abs(c[a] - c0[a]) < 1e-12);
+    // Against the analytic g t^2 / 2: the discrete error is g t dt / 2, i.e. relative dt / t.
+    const double drop = c0[1] - c[1], exact = 0.5 * 9.81 * t * t;
+    CHECK(std::abs(drop - exact) / exact < 2 * dt / t);
+}
+
+}  // namespace
+
+TEST_CASE("free fall: centre of mass is the discrete symplectic-Euler solution, and g t^2/2 within 2 dt/t",
+          "[step][2d][3d]") {
+    for (Transfer t : {Transfer::pic, Transfer::flip, Transfer::apic}) {
+        free_fall<2>(t);
+        free_fall<3>(t);
+    }
+}
+
+TEST_CASE("rest: an elastic block without gravity stays at rest (max |v| < 1e-9 m/s after 100 steps)",
+          "[step][2d][3d]") {
+    auto check = [](auto dim_tag, const char* material) {
+        constexpr int dim = decltype(dim_tag)::value;
+        Simulation<double, dim> sim = make_sim<dim>(0.02, Vec<double, dim>::Zero());
+        const int mat = sim.add_material(test::material_from<dim>(material));
+        test::add_body<dim>(sim, "block", mat, test::box<dim>(Vec<double, dim>::Constant(0.3), Vec<double, dim>::Constant(0.6)),
+                            4, Vec<double, dim>::Zero());
+        for (int k = 0; k < 100; ++k) sim.advance_one_step(sim.next_dt(1.0));
+        double vmax = 0;
+        for (const auto& v : sim.particles().v) vmax = std::max(vmax, v.norm());
+        INFO("dim " << dim << " " << material);
+        CHECK(vmax < 1e-9);
+    };
+    const char* fc = R"({"model": "fixed_corotated", "density": 1000, "youngs_modulus": 1e5, "poisson_ratio": 0.3})";
+    check(std::integral_constant<int, 2>{}, jelly);
+    check(std::integral_constant<int, 3>{}, jelly);
+    check(std::integral_constant<int, 2>{}, fc);
+    check(std::integral_constant<int, 3>{}, fc);
+}
+
+TEST_CASE("spinning disk: PIC loses angular momentum measurably, APIC keeps it [Jiang et al. 2015, fig. 4]",
+          "[step][2d]") {
+    auto spin = [](Transfer transfer) {
+        SolverSettings s;
+        s.transfer = transfer;
+        Simulation<double, 2> sim = make_sim<2>(0.02, Vec<double, 2>::Zero(), s);
+        const int mat = sim.add_material(test::material_from<2>(jelly));
+        test::add_body<2>(sim, "disk", mat, test::sphere<2>(Vec<double, 2>(0.5, 0.5), 0.2), 4, Vec<double, 2>::Zero());
+        auto& p = sim.particles();
+        for (std::size_t i = 0; i < p.size(); ++i) {
+            const Vec<double, 2> r = p.x[i] - Vec<double, 2>(0.5, 0.5);
+            p.v[i] = 2.0 * Vec<double, 2>(-r[1], r[0]);  // 2 rad/s
+        }
+        sim.refresh_max_speed();
+        const double L0 = sim.totals().angular_momentum[0];
+        sim.advance_to(0.5);
+        return sim.totals().angular_momentum[0] / L0;
+    };
+    const double pic = spin(Transfer::pic), apic = spin(Transfer::apic);
+    INFO("L/L0 after 0.5 s: PIC " << pic << ", APIC " << apic);
+    CHECK(pic < 0.9);                         // PIC's dissipation of rotation
+    CHECK(std::abs(apic - 1.0) < 1e-3);        // APIC: conserved up to time integration of x
+}
+
+TEST_CASE("neo-Hookean inversion stops the run with step, time, particle, body and J", "[step][2d]") {
+    SolverSettings s;
+    s.fixed_dt = 1e-3;  // far beyond the stable step: the block collapses onto the floor
+    Vec<double, 2> g(0, -9.81);
+    Simulation<double, 2> sim = make_sim<2>(0.02, g, s, BoundaryMode::sticky);
+    const int mat = sim.add_material(test::material_from<2>(jelly, "jelly"));
+    test::add_body<2>(sim, "cube", mat, test::box<2>(Vec<double, 2>(0.3, 0.0), Vec<double, 2>(0.6, 0.3)), 4,
+                      Vec<double, 2>(0, -30.0));
+    try {
+        sim.advance_to(2.0);
+        FAIL("expected SimulationError");
+    } catch (const SimulationError& e) {
+        const std::string m = e.what();
+        INFO(m);
+        CHECK(m.rfind("step ", 0) == 0);
+        CHECK(m.find(", t=") != std::string::npos);
+        CHECK(m.find("particle ") != std::string::npos);
+        CHECK(m.find("(body \"cube\", neo_hookean)") != std::string::npos);
+        CHECK((m.find(": J = ") != std::string::npos || m.find(": |v| = ") != std::string::npos));
+    }
+}
+
+TEST_CASE("determinism: bitwise identical particles for 1 and 2 threads", "[step][2d][3d]") {
+    auto run = [](auto dim_tag, int threads) {
+        constexpr int dim = decltype(dim_tag)::value;
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, threads);
+        Vec<double, dim> g = Vec<double, dim>::Zero();
+        g[1] = -9.81;
+        SolverSettings s;
+        s.transfer = Transfer::flip;
+        Simulation<double, dim> sim = make_sim<dim>(dim == 2 ? 0.02 : 0.05, g, s);
+        const int mat = sim.add_material(test::material_from<dim>(jelly));
+        const int water = sim.add_material(
+            test::material_from<dim>(R"({"model": "volumetric_fluid", "density": 1000, "bulk_modulus": 1e5})"));
+        test::add_body<dim>(sim, "jelly", mat, test::sphere<dim>(Vec<double, dim>::Constant(0.6), 0.15), 4,
+                            Vec<double, dim>::Zero());
+        test::add_body<dim>(sim, "water", water, test::box<dim>(Vec<double, dim>::Zero(), Vec<double, dim>::Constant(0.4)),
+                            4, Vec<double, dim>::Zero());
+        sim.advance_to(0.05);
+        std::vector<double> out;
+        const auto& p = sim.particles();
+        for (std::size_t i = 0; i < p.size(); ++i)
+            for (int a = 0; a < dim; ++a) out.push_back(p.x[i][a]), out.push_back(p.v[i][a]);
+        return out;
+    };
+    CHECK(run(std::integral_constant<int, 2>{}, 1) == run(std::integral_constant<int, 2>{}, 2));
+    CHECK(run(std::integral_constant<int, 3>{}, 1) == run(std::integral_constant<int, 3>{}, 2));
+}
+
+namespace {
+
+/// A 2D column of weakly compressible water (kappa = 2e5 Pa, c = 14 m/s) of height h in a slip tank.
+LoadedScene<2> water_column(const std::string& initial_state, double end_time) {
+    const double h = 0.4;
+    nlohmann::json scene = {
+        {"dim", 2},
+        {"domain", {{"min", {0, 0}}, {"max", {0.2, 0.6}}, {"boundary", "slip"}}},
+        {"dx", 0.01},
+        {"gravity", {0, -9.81}},
+        {"end_time", end_time},
+        {"bodies",
+         {{{"name", "water"},
+           {"material", {{"model", "volumetric_fluid"}, {"density", 1000}, {"bulk_modulus", 2e5}}},
+           {"initial_state", initial_state},
+           {"particles_per_cell", 4},
+           {"shape", {{"type", "box"}, {"min", {0, 0}}, {"max", {0.2, h}}}}}}}};
+    return std::get<LoadedScene<2>>(load_scene_json(scene, "water_column.json"));
+}
+
+/// Mean pressure kappa (1 - J) against rho g depth, over particles deeper than 5 cells; returns
+/// the worst relative error over depth bins of 5 cells.
+double worst_pressure_error(const Simulation<double, 2>& sim, double kappa, double h) {
+    const int bins = 7;  // depth 0.05 .. 0.40 m
+    std::vector<double> p(bins, 0), d(bins, 0);
+    std::vector<int> n(bins, 0);
+    const auto& ps = sim.particles();
+    for (std::size_t i = 0; i < ps.size(); ++i) {
+        const double depth = h - ps.x[i][1];
+        const int b = int((depth - 0.05) / 0.05);
+        if (depth < 0.05 || b < 0 || b >= bins) continue;
+        p[b] += kappa * (1 - ps.J[i]);
+        d[b] += depth;
+        ++n[b];
+    }
+    double worst = 0;
+    for (int b = 0; b < bins; ++b) {
+        if (n[b] == 0) continue;
+        const double expected = 1000 * 9.81 * d[b] / n[b];
+        worst = std::max(worst, std::abs(p[b] / n[b] - expected) / expected);
+    }
+    return worst;
+}
+
+}  // namespace
+
+TEST_CASE("water column: hydrostatic start keeps p = kappa (1 - J) within 10% of rho g depth", "[step][2d]") {
+    LoadedScene<2> s = water_column("hydrostatic", 0.5);
+    const double e0 = worst_pressure_error(*s.sim, 2e5, 0.4);
+    CHECK(e0 < 1e-3);  // the initial state itself
+    s.sim->advance_to(0.5);
+    const double e = worst_pressure_error(*s.sim, 2e5, 0.4);
+    double vmax = 0;
+    for (const auto& v : s.sim->particles().v) vmax = std::max(vmax, v.norm());
+    INFO("worst relative pressure error after 0.5 s " << e << ", max |v| " << vmax);
+    CHECK(e < 0.10);
+    CHECK(vmax < 0.05);  // stays near rest (sqrt(g h) = 2 m/s)
+}
+
+TEST_CASE("water column: released at J = 1 it rings, the pressure averaged over periods is rho g depth",
+          "[step][2d]") {
+    // Acoustic period of the column 4 h / c = 4 * 0.4 / 14.1 = 0.113 s [Kinsler et al., closed-open pipe].
+    LoadedScene<2> s = water_column("rest", 1.0);
+    Simulation<double, 2>& sim = *s.sim;
+    const auto& ps = sim.particles();
+    sim.advance_to(0.2);  // let the fastest start-up transients pass
+    std::vector<double> J_mean(ps.size(), 0.0);
+    std::vector<double> y_mean(ps.size(), 0.0);
+    const int samples = 200;
+    for (int k = 1; k <= samples; ++k) {  // 0.2 .. 1.0 s: seven periods
+        sim.advance_to(0.2 + 0.8 * k / samples);
+        for (std::size_t i = 0; i < ps.size(); ++i) J_mean[ps.id[i]] += ps.J[i] / samples;
+    }
+    // Average pressure in depth bins, with depth from the final positions (the column barely moves).
+    const int bins = 7;
+    std::vector<double> p(bins, 0), d(bins, 0);
+    std::vector<int> n(bins, 0);
+    const double top = 0.4 - 1000 * 9.81 * 0.4 / 2e5 / 2 * 0.4;  // settled surface, ~0.396 m
+    for (std::size_t i = 0; i < ps.size(); ++i) {
+        const double depth = top - ps.x[i][1];
+        const int b = int((depth - 0.05) / 0.05);
+        if (depth < 0.05 || b < 0 || b >= bins) continue;
+        p[b] += 2e5 * (1 - J_mean[ps.id[i]]);
+        d[b] += depth;
+        ++n[b];
+    }
+    for (int b = 0; b < bins; ++b) {
+        if (n[b] == 0) continue;
+        const double expected = 1000 * 9.81 * d[b] / n[b];
+        INFO("depth " << d[b] / n[b] << " m: mean p " << p[b] / n[b] << " Pa, rho g depth " << expected);
+        CHECK(std::abs(p[b] / n[b] - expected) / expected < 0.10);
+    }
+}
