@@ -107,3 +107,26 @@ TEST_CASE("end to end: exit code 2 with a one-line error for bad input", "[app]"
     CHECK(run_matpoint("run /no/such/scene.json", &err) == 2);
     CHECK(run_matpoint("frobnicate", &err) == 2);
 }
+
+TEST_CASE("end to end: a blow-up exits 3 with one line, earlier frames stay readable", "[app][2d]") {
+    // Fixed dt 20x the sound-speed limit (c = 116 m/s, dx = 0.025: dt_stable = 8.6e-5 s).
+    const fs::path scene = write_scene("matpoint_blowup.json", R"({
+      "dim": 2, "domain": {"min": [0, 0], "max": [0.5, 0.5]}, "dx": 0.025, "gravity": [0, -9.81],
+      "end_time": 1.0, "frame_rate": 100, "solver": {"dt": 2e-3},
+      "bodies": [{"name": "slab", "velocity": [0, -2],
+                  "material": {"model": "neo_hookean", "density": 1000, "youngs_modulus": 1e7, "poisson_ratio": 0.3},
+                  "shape": {"type": "box", "min": [0.1, 0.1], "max": [0.4, 0.2]}}]
+    })");
+    const fs::path out = fs::temp_directory_path() / "matpoint_blowup_out";
+    fs::remove_all(out);
+    std::string err;
+    CHECK(run_matpoint("run " + scene.string() + " --quiet --out " + out.string(), &err) == 3);
+    INFO(err);
+    const auto nl = err.find('\n');
+    CHECK(nl == err.size() - 1);  // one line
+    CHECK(err.find("simulation failed: step ") != std::string::npos);
+    CHECK(err.find("(body \"slab\", neo_hookean)") != std::string::npos);
+    const int frames = frame_count((out / "particles.h5").string());
+    CHECK(frames >= 1);
+    for (int f = 0; f < frames; ++f) CHECK(read_frame((out / "particles.h5").string(), f).n > 0);
+}

@@ -262,3 +262,49 @@ TEST_CASE("water column: released at J = 1 it rings, the pressure averaged over 
         CHECK(std::abs(p[b] / n[b] - expected) / expected < 0.10);
     }
 }
+
+TEST_CASE("wall friction: a block sliding on the floor decelerates at mu g [Coulomb]", "[step][grid_update][2d]") {
+    // Stiff block (c = 110 m/s) so that it settles quickly; mu = 0.2: a = 1.962 m/s^2, stop after 0.51 s.
+    const double mu = 0.2, v0 = 1.0;
+    SolverSettings s;
+    Domain<double, 2> d;
+    d.min = Vec<double, 2>(0, 0);
+    d.max = Vec<double, 2>(1.5, 0.5);
+    d.boundary = BoundaryMode::separate;
+    d.friction = mu;
+    Simulation<double, 2> sim(d, 0.01, Vec<double, 2>(0, -9.81), s);
+    const int mat = sim.add_material(
+        test::material_from<2>(R"({"model": "neo_hookean", "density": 1000, "youngs_modulus": 1e7, "poisson_ratio": 0.2})"));
+    test::add_body<2>(sim, "block", mat, test::box<2>(Vec<double, 2>(0.1, 0.0), Vec<double, 2>(0.3, 0.1)), 4,
+                      Vec<double, 2>(v0, 0));
+    auto vx = [&] { return sim.totals().momentum[0] / sim.totals().mass; };
+    sim.advance_to(0.1);
+    const double v1 = vx();
+    sim.advance_to(0.3);
+    const double v3 = vx();
+    const double a = (v1 - v3) / 0.2;
+    INFO("deceleration " << a << " m/s^2, expected mu g = " << mu * 9.81);
+    CHECK(a == Approx(mu * 9.81).epsilon(0.03));
+    sim.advance_to(0.8);
+    CHECK(std::abs(vx()) < 0.02);  // stopped, and friction never reverses the motion
+}
+
+TEST_CASE("wall modes: sticky stops, slip slides without friction", "[step][grid_update][2d]") {
+    auto final_vx = [](BoundaryMode mode) {
+        Domain<double, 2> d;
+        d.min = Vec<double, 2>(0, 0);
+        d.max = Vec<double, 2>(1.5, 0.5);
+        d.boundary = mode;
+        Simulation<double, 2> sim(d, 0.01, Vec<double, 2>(0, -9.81), SolverSettings{});
+        const int mat = sim.add_material(test::material_from<2>(
+            R"({"model": "neo_hookean", "density": 1000, "youngs_modulus": 1e7, "poisson_ratio": 0.2})"));
+        test::add_body<2>(sim, "block", mat, test::box<2>(Vec<double, 2>(0.1, 0.0), Vec<double, 2>(0.3, 0.1)), 4,
+                          Vec<double, 2>(1.0, 0));
+        sim.advance_to(0.2);
+        return sim.totals().momentum[0] / sim.totals().mass;
+    };
+    const double slip = final_vx(BoundaryMode::slip), sticky = final_vx(BoundaryMode::sticky);
+    INFO("slip " << slip << " sticky " << sticky);
+    CHECK(slip == Approx(1.0).epsilon(0.01));
+    CHECK(std::abs(sticky) < 0.3);  // the bottom layer is held: the block stops, rocking elastically
+}

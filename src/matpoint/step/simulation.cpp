@@ -50,9 +50,11 @@ T Simulation<T, dim>::next_dt(T t_end) const {
         dt = std::min(T(m_solver.dt_max), m_material_dt);
         if (m_max_speed > T(0)) dt = std::min(dt, T(m_solver.cfl) * m_dx / m_max_speed);
     }
-    // Land exactly on t_end; avoid a sliver step when only round-off remains.
-    if (remaining <= dt * T(1 + 1e-6)) dt = remaining;
-    return dt;
+    // Land exactly on t_end in equal steps: no sliver step before a frame.
+    if (remaining <= dt * T(1 + 1e-6)) return remaining;
+    if (m_solver.fixed_dt > 0) return dt;
+    const T steps = std::ceil(remaining / dt);
+    return remaining / steps;
 }
 
 template <class T, int dim>
