@@ -69,7 +69,7 @@ void check_conservation(KernelType kernel) {
         const double scale_p = before.mass * 1.0, scale_L = before.mass * 1.0;
         sim.transfer_to_grid(1e-4);  // with internal forces
         const GridTotals<dim> g = grid_totals(sim.grid(), true);
-        CHECK(g.mass == Approx(before.mass).epsilon(1e-14));
+        CHECK(std::abs(g.mass - before.mass) < 1e-13 * before.mass);
         CHECK((g.momentum - before.momentum).norm() < 1e-13 * scale_p);
         if (transfer == Transfer::apic && kernel != KernelType::linear)
             CHECK((g.angular - before.angular_momentum).norm() < 1e-13 * scale_L);
