@@ -132,8 +132,9 @@ void ParticleCacheWriter::write_xdmf() const {
     for (const Written& w : m_frames) {
         const std::string g = "particles.h5:" + frame_name(w.index);
         auto item = [&](const char* name, const char* type, int prec, bool vec) {
-            x << "      <DataItem Dimensions=\"" << w.n << (vec ? " " + std::to_string(m_dim) : std::string())
-              << "\" NumberType=\"" << type << "\" Precision=\"" << prec << "\" Format=\"HDF\">" << g << "/" << name
+            x << "      <DataItem Dimensions=\"" << w.n;
+            if (vec) x << ' ' << m_dim;
+            x << "\" NumberType=\"" << type << "\" Precision=\"" << prec << "\" Format=\"HDF\">" << g << "/" << name
               << "</DataItem>\n";
         };
         x << "   <Grid Name=\"frame" << w.index << "\" GridType=\"Uniform\">\n    <Time Value=\"" << w.time << "\"/>\n"
