@@ -46,6 +46,9 @@ target_link_libraries(matpoint_core
 
 # ---- geometry: shapes and sampling (CGAL, assimp for meshes) ------------------------------------
 add_library(matpoint_geometry STATIC
+  src/matpoint/geometry/mesh.cpp
+  src/matpoint/geometry/mesh_generators.cpp
+  src/matpoint/geometry/sampling.cpp
   src/matpoint/geometry/shapes.cpp)
 add_library(matpoint::geometry ALIAS matpoint_geometry)
 target_link_libraries(matpoint_geometry

@@ -39,7 +39,7 @@ Mat<double, dim> random_rotation(std::mt19937& rng) {
 template <int dim>
 int add_body(Simulation<double, dim>& sim, const std::string& name, int material, const Shape<dim>& shape,
              double ppc, const Vec<double, dim>& velocity) {
-    const auto xs = sample_lattice(shape, sim.dx(), ppc);
+    const auto xs = sample_shape(shape, sim.dx(), ppc);
     const double Vp = shape.volume() / double(xs.size());
     const double rho = sim.materials()[std::size_t(material)].density;
     const int body = sim.add_body(name, material);

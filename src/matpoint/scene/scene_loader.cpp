@@ -1,6 +1,7 @@
 #include "matpoint/scene/scene_loader.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -54,10 +55,24 @@ std::string vec_text(const double* v, int n) {
     return s + "]";
 }
 
+/// `scale`: a number or a vector of 3.
+Vec<double, 3> read_scale(JsonReader& r) {
+    if (!r.has("scale")) return r.allow("scale"), Vec<double, 3>::Ones();
+    const nlohmann::json& j = r.at("scale");
+    Vec<double, 3> s;
+    if (j.is_number()) {
+        s.setConstant(r.number("scale"));
+    } else {
+        s = read_vec<3>(r, "scale");
+    }
+    if ((s.array() == 0).any()) r.fail("scale", "must not be zero, got " + j.dump());
+    return s;
+}
+
 template <int dim>
-Shape<dim> read_shape(JsonReader r) {
+Shape<dim> read_shape(JsonReader r, const std::string& scene_file) {
     Shape<dim> s;
-    const std::string type = r.choice("type", {"box", "sphere"}, nullptr);
+    const std::string type = r.choice("type", {"box", "sphere", "mesh"}, nullptr);
     if (type == "box") {
         s.type = ShapeType::box;
         s.min = read_vec<dim>(r, "min");
@@ -65,10 +80,37 @@ Shape<dim> read_shape(JsonReader r) {
         if ((s.max.array() <= s.min.array()).any())
             r.fail("max", "every component must exceed min: min " + vec_text(s.min.data(), dim) + ", max " +
                               vec_text(s.max.data(), dim));
-    } else {
+    } else if (type == "sphere") {
         s.type = ShapeType::sphere;
         s.center = read_vec<dim>(r, "center");
         s.radius = r.positive("radius");
+    } else {
+        if constexpr (dim == 2) {
+            r.fail("type", "mesh shapes need a 3D scene (\"dim\": 3)");
+        } else {
+            s.type = ShapeType::mesh;
+            const std::string rel = r.string("path");
+            const fs::path path = fs::path(rel).is_absolute() ? fs::path(rel) : fs::path(scene_file).parent_path() / rel;
+            MeshTransform t;
+            t.scale = read_scale(r);
+            t.rotate_degrees = read_vec_or<3>(r, "rotate", Vec<double, 3>::Zero());
+            t.translate = read_vec_or<3>(r, "translate", Vec<double, 3>::Zero());
+            const std::string repair = r.choice("repair", {"none", "fill_holes"}, "none");
+            const std::string inside = r.choice("inside", {"mesh", "winding_number"}, "mesh");
+            try {
+                TriangleMesh mesh = load_triangle_mesh(path.string());
+                transform_mesh(mesh, t);
+                s.mesh = std::make_shared<const MeshSolid>(
+                    std::move(mesh), inside == "winding_number" ? InsideMethod::winding_number : InsideMethod::side_of_mesh,
+                    repair == "fill_holes" ? MeshRepair::fill_holes : MeshRepair::none, path.string());
+            } catch (const MeshError& e) {
+                r.fail("path", e.what());
+            }
+            const MeshReport& rep = s.mesh->report();
+            if (rep.self_intersections > 0)
+                std::fprintf(stderr, "matpoint: warning: %s: %s: %s: %zu pairs of self-intersecting triangles (sampled anyway)\n",
+                             scene_file.c_str(), r.pointer_of("path").c_str(), path.string().c_str(), rep.self_intersections);
+        }
     }
     r.finish();
     return s;
@@ -217,8 +259,17 @@ LoadedScene<dim> build(json scene, const std::string& file) {
         resolved["bodies"][bi]["material"] = material_json;
         const Material<double, dim>& material = sim.materials()[std::size_t(mat)];
 
-        const Shape<dim> shape = read_shape<dim>(b.object("shape"));
+        const Shape<dim> shape = read_shape<dim>(b.object("shape"), file);
         const double ppc = b.positive_or("particles_per_cell", double(1 << dim));
+        if (ppc < 1 || ppc > 64)
+            b.fail("particles_per_cell", "must lie in [1, 64], got " + format_number(ppc));
+        const std::string sampling_name = b.choice("sampling", {"grid", "jittered", "poisson"}, "grid");
+        const Sampling sampling = sampling_name == "grid"       ? Sampling::grid
+                                  : sampling_name == "jittered" ? Sampling::jittered
+                                                                : Sampling::poisson;
+        const int seed = b.integer_or("seed", 1);
+        resolved["bodies"][bi]["sampling"] = sampling_name;
+        resolved["bodies"][bi]["seed"] = seed;
         resolved["bodies"][bi]["particles_per_cell"] = ppc;
         const Vec<double, dim> v0 = read_vec_or<dim>(b, "velocity", Vec<double, dim>::Zero());
         AngularVec<double, dim> omega = AngularVec<double, dim>::Zero();
@@ -238,13 +289,17 @@ LoadedScene<dim> build(json scene, const std::string& file) {
         if ((shape.bounds_min().array() < domain.min.array()).any() ||
             (shape.bounds_max().array() > domain.max.array()).any())
             throw InputError(file + ": " + sp + ": body \"" + name + "\" extends outside the domain");
-        const std::vector<Vec<double, dim>> xs = sample_lattice(shape, dx, ppc);
+        const std::vector<Vec<double, dim>> xs = sample_shape(shape, dx, ppc, sampling, std::uint64_t(seed));
         if (xs.empty())
             throw InputError(file + ": " + sp + ": body \"" + name +
                              "\" has no particles (shape too small for dx and particles_per_cell)");
 
         // Volumes are exact: V_p = shape volume / N, so body mass = density x volume.
-        const double Vp = shape.volume() / double(xs.size());
+        // (A winding-number solid whose holes could not be filled has no closed volume: then the
+        // sampling density's estimate, N dx^dim / ppc.)
+        double volume = shape.volume();
+        if (!(volume > 0)) volume = double(xs.size()) * std::pow(dx, dim) / ppc;
+        const double Vp = volume / double(xs.size());
         Vec<double, dim> centre = Vec<double, dim>::Zero();
         for (const auto& x : xs) centre += x;
         centre /= double(xs.size());
