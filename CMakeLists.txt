@@ -34,25 +34,27 @@ if(MATPOINT_NATIVE)
   target_compile_options(matpoint_flags INTERFACE -march=native)
 endif()
 
-# ---- core: the simulation (Eigen, TBB, nlohmann_json) ------------------------------------------
-add_library(matpoint_core STATIC
-  src/matpoint/core/json_reader.cpp
-  src/matpoint/step/simulation.cpp)
-add_library(matpoint::core ALIAS matpoint_core)
-target_include_directories(matpoint_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(matpoint_core
-  PUBLIC Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json matpoint::flags
-  PRIVATE matpoint::warnings)
-
-# ---- geometry: shapes and sampling (CGAL, assimp for meshes) ------------------------------------
+# ---- geometry: shapes, meshes and sampling (CGAL, assimp) -----------------------------------------
 add_library(matpoint_geometry STATIC
   src/matpoint/geometry/mesh.cpp
   src/matpoint/geometry/mesh_generators.cpp
   src/matpoint/geometry/sampling.cpp
   src/matpoint/geometry/shapes.cpp)
 add_library(matpoint::geometry ALIAS matpoint_geometry)
+target_include_directories(matpoint_geometry PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(matpoint_geometry
-  PUBLIC matpoint::core CGAL::CGAL assimp::assimp
+  PUBLIC Eigen3::Eigen TBB::tbb matpoint::flags
+  PRIVATE CGAL::CGAL assimp::assimp matpoint::warnings)
+
+# ---- core: the simulation (Eigen, TBB, nlohmann_json; colliders use geometry) ---------------------
+add_library(matpoint_core STATIC
+  src/matpoint/core/json_reader.cpp
+  src/matpoint/colliders/collider.cpp
+  src/matpoint/step/simulation.cpp)
+add_library(matpoint::core ALIAS matpoint_core)
+target_include_directories(matpoint_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(matpoint_core
+  PUBLIC Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json matpoint::geometry matpoint::flags
   PRIVATE matpoint::warnings)
 
 # ---- io: HDF5 particle cache, XDMF sidecar, stats ------------------------------------------------
@@ -72,7 +74,7 @@ add_library(matpoint::scene ALIAS matpoint_scene)
 target_compile_definitions(matpoint_scene PRIVATE
   MATPOINT_MATERIAL_DIR="${CMAKE_CURRENT_SOURCE_DIR}/materials")
 target_link_libraries(matpoint_scene
-  PUBLIC matpoint::core matpoint::geometry
+  PUBLIC matpoint::core
   PRIVATE matpoint::warnings)
 
 # ---- the command line ----------------------------------------------------------------------------

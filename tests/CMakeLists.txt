@@ -9,6 +9,7 @@ add_executable(matpoint_tests
   step/test_simulation.cpp
   scene/test_scene_loader.cpp
   geometry/test_mesh.cpp
+  colliders/test_collider.cpp
   io/test_particle_cache.cpp
   app/test_run_command.cpp)
 target_link_libraries(matpoint_tests PRIVATE matpoint_app matpoint::warnings Catch2::Catch2)

@@ -5,6 +5,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include "matpoint/colliders/collider.h"
 #include "matpoint/grid/sparse_grid.h"
 #include "matpoint/step/plan.h"
 
@@ -30,25 +31,6 @@ void apply_grid_forces(SparseGrid<T, dim>& grid, const StepPlan<T, dim>& plan, T
             }
         }
     });
-}
-
-/// Velocity of a node in contact with a wall of inward unit normal n (axis-aligned).
-/// sticky: v = 0. slip: v.n = 0. separate: v.n = 0 only where v.n < 0 (moving into the wall).
-/// Coulomb friction mu for slip/separate while in contact: the tangential speed drops by mu |v.n|,
-/// never reversing: v_t <- v_t max(0, 1 - mu |v.n| / |v_t|).
-template <class T, int dim>
-inline void wall_velocity(Vec<T, dim>& v, int axis, T sign, BoundaryMode mode, T friction) {
-    if (mode == BoundaryMode::sticky) {
-        v.setZero();
-        return;
-    }
-    const T vn = sign * v[axis];  // component along the inward normal
-    if (mode == BoundaryMode::separate && vn >= T(0)) return;
-    v[axis] = T(0);
-    if (friction > T(0)) {
-        const T vt = v.norm();
-        if (vt > T(0)) v *= std::max(T(0), T(1) - friction * std::abs(vn) / vt);
-    }
 }
 
 /// Domain walls. The wall nodes are only those on or beyond a wall (x_i <= min or x_i >= max per
@@ -82,12 +64,46 @@ void apply_boundary_conditions(SparseGrid<T, dim>& grid, const StepPlan<T, dim>&
                 if (mass[i] <= T(0)) continue;
                 const IVec<dim> g = grid.node_coords(i);
                 for (int a = 0; a < dim; ++a) {
-                    if (g[a] <= lo[a]) wall_velocity<T, dim>(v[i], a, T(1), d.boundary, d.friction);
-                    if (g[a] >= hi[a]) wall_velocity<T, dim>(v[i], a, T(-1), d.boundary, d.friction);
+                    if (g[a] <= lo[a]) contact_velocity<T, dim>(v[i], Vec<T, dim>::Unit(a), d.boundary, d.friction);
+                    if (g[a] >= hi[a]) contact_velocity<T, dim>(v[i], -Vec<T, dim>::Unit(a), d.boundary, d.friction);
                 }
             }
         }
     });
+}
+
+}  // namespace matpoint
+
+namespace matpoint {
+
+/// Colliders at time t (the end of the step): on every node with phi <= 0 the relative velocity
+/// v - v_collider gets the collider's contact condition against its outward normal.
+template <class T, int dim>
+void apply_collider_conditions(SparseGrid<T, dim>& grid, const std::vector<Collider<dim>>& colliders, double t) {
+    auto& v = grid.velocity();
+    const auto& mass = grid.mass();
+    for (const Collider<dim>& c : colliders) {
+        const Vec<double, dim> centre = c.centre(t);
+        const double reach = c.bounding_radius() + 2.0 * double(grid.dx()) * SparseGrid<T, dim>::block_width;
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, grid.block_count(), 8), [&](const auto& r) {
+            for (std::size_t b = r.begin(); b != r.end(); ++b) {
+                const Vec<double, dim> corner =
+                    grid.node_position(grid.block_coords(b) * SparseGrid<T, dim>::block_width).template cast<double>();
+                if ((corner - centre).norm() > reach) continue;  // block too far from the obstacle
+                for (int l = 0; l < SparseGrid<T, dim>::nodes_per_block; ++l) {
+                    const std::size_t i = b * SparseGrid<T, dim>::nodes_per_block + std::size_t(l);
+                    if (mass[i] <= T(0)) continue;
+                    const Vec<double, dim> x = grid.node_position(grid.node_coords(i)).template cast<double>();
+                    Vec<double, dim> n;
+                    if (c.phi(x, t, &n) > 0 || n.squaredNorm() == 0) continue;
+                    const Vec<double, dim> vc = c.velocity_at(x, t);
+                    Vec<double, dim> rel = v[i].template cast<double>() - vc;
+                    contact_velocity<double, dim>(rel, n, c.mode(), c.friction());
+                    v[i] = (rel + vc).template cast<T>();
+                }
+            }
+        });
+    }
 }
 
 }  // namespace matpoint

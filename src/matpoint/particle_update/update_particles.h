@@ -12,6 +12,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include "matpoint/colliders/collider.h"
 #include "matpoint/core/format.h"
 #include "matpoint/grid/sparse_grid.h"
 #include "matpoint/materials/material.h"
@@ -27,12 +28,43 @@ struct ParticleFailure {
     std::string what;         ///< "J = -0.03" or "x is not finite"
 };
 
+/// Keeps a particle out of the colliders after its step x0 (time t) -> x (time t + dt): a step
+/// that crossed a mesh's triangles is cut to its tangential part (or undone), a particle left
+/// inside (phi < 0) is pushed back to the surface; either way its velocity relative to the
+/// obstacle gets the contact condition.
+template <class T, int dim>
+inline void collide_particle(const std::vector<Collider<dim>>& colliders, double t, double dt, const Vec<T, dim>& x0,
+                             Vec<T, dim>& x, Vec<T, dim>& v) {
+    for (const Collider<dim>& c : colliders) {
+        const Vec<double, dim> a = x0.template cast<double>();
+        Vec<double, dim> b = x.template cast<double>();
+        Vec<double, dim> n;
+        bool contact = false;
+        if (c.is_mesh() && c.crosses(a, t, b, t + dt, n)) {
+            b -= (b - a).dot(n) * n;  // keep the tangential part of the move
+            if (c.crosses(a, t, b, t + dt, n)) b = a;
+            contact = true;
+        }
+        const double phi = c.phi(b, t + dt, &n);
+        if (phi < 0 && n.squaredNorm() > 0) {
+            b -= phi * n;
+            contact = true;
+        }
+        if (!contact) continue;
+        const Vec<double, dim> vc = c.velocity_at(b, t + dt);
+        Vec<double, dim> rel = v.template cast<double>() - vc;
+        if (n.squaredNorm() > 0) contact_velocity<double, dim>(rel, n, c.mode(), c.friction());
+        v = (rel + vc).template cast<T>();
+        x = b.template cast<T>();
+    }
+}
+
 /// Returns the failure of the lowest storage index (deterministic for any thread count) and the
 /// largest particle speed [m/s] for the next time step.
 template <class T, int dim>
 ParticleFailure update_particles(ParticleSet<T, dim>& p, const std::vector<Material<T, dim>>& materials,
-                                 const SparseGrid<T, dim>& grid, const Domain<T, dim>& domain, T dt,
-                                 T& max_speed) {
+                                 const SparseGrid<T, dim>& grid, const Domain<T, dim>& domain,
+                                 const std::vector<Collider<dim>>& colliders, double t, T dt, T& max_speed) {
     const auto& blocks = grid.particle_blocks();
     std::vector<std::int64_t> failed(blocks.size(), -1);
     std::vector<T> speed(blocks.size(), T(0));
@@ -56,7 +88,9 @@ ParticleFailure update_particles(ParticleSet<T, dim>& p, const std::vector<Mater
                     if constexpr (Model::requires_positive_J) ok = ok && p.J[i] > T(0);
                     if (!ok && failed[pb] < 0) failed[pb] = i;
                     vmax2 = std::max(vmax2, v2);
+                    const Vec<T, dim> x0 = p.x[i];
                     p.x[i] += dt * p.v[i];
+                    if (!colliders.empty()) collide_particle(colliders, t, double(dt), x0, p.x[i], p.v[i]);
                     p.x[i] = p.x[i].cwiseMax(domain.min).cwiseMin(domain.max);
                 }
             });

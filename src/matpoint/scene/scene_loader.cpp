@@ -342,6 +342,38 @@ LoadedScene<dim> build(json scene, const std::string& file) {
             sim.particles().push_back(x, v, material.density * V0, V0, J, mat, body);
         }
     }
+    // ---- colliders ----------------------------------------------------------------------------
+    if (root.has("colliders")) {
+        std::vector<JsonReader> colliders = root.object_array("colliders");
+        for (std::size_t ci = 0; ci < colliders.size(); ++ci) {
+            JsonReader& c = colliders[ci];
+            c.string_or("name", "collider" + std::to_string(ci));
+            Shape<dim> shape = read_shape<dim>(c.object("shape"), file);
+            const std::string mode = c.choice("mode", {"sticky", "slip", "separate"}, "slip");
+            const double friction = c.positive_or("friction", 0.0, true);
+            const Vec<double, dim> v = read_vec_or<dim>(c, "velocity", Vec<double, dim>::Zero());
+            AngularVec<double, dim> omega = AngularVec<double, dim>::Zero();
+            if (c.has("angular_velocity")) {
+                if constexpr (dim == 2) {
+                    omega[0] = c.number("angular_velocity");
+                } else {
+                    omega = read_vec<3>(c, "angular_velocity");
+                }
+            } else {
+                c.allow("angular_velocity");
+            }
+            c.finish();
+            resolved["colliders"][ci]["mode"] = mode;
+            resolved["colliders"][ci]["friction"] = friction;
+            sim.add_collider(Collider<dim>(std::move(shape),
+                                           mode == "sticky" ? BoundaryMode::sticky
+                                           : mode == "slip" ? BoundaryMode::slip
+                                                            : BoundaryMode::separate,
+                                           friction, v, omega, dx));
+        }
+    } else {
+        root.allow("colliders");
+    }
     root.finish();
     sim.refresh_max_speed();
     out.info.resolved = resolved;

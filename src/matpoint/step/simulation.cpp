@@ -66,10 +66,11 @@ void Simulation<T, dim>::advance_one_step(T dt) {
         particles_to_grid<Kernel>(m_particles, m_V0_tau, m_plan, dt, m_grid);
         apply_grid_forces(m_grid, m_plan, dt);                                      // (2) grid update
         apply_boundary_conditions(m_grid, m_plan);
+        if (!m_colliders.empty()) apply_collider_conditions(m_grid, m_colliders, double(m_time + dt));
         grid_to_particles<Kernel>(m_grid, m_plan, m_particles);                     // (3) G2P
     });
     const ParticleFailure f =                                                       // (4) particle update
-        update_particles(m_particles, m_materials, m_grid, m_domain, dt, m_max_speed);
+        update_particles(m_particles, m_materials, m_grid, m_domain, m_colliders, double(m_time), dt, m_max_speed);
     m_time += dt;
     ++m_step;
     if (f.index >= 0) {

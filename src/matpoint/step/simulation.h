@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "matpoint/colliders/collider.h"
 #include "matpoint/core/types.h"
 #include "matpoint/grid/sparse_grid.h"
 #include "matpoint/materials/material.h"
@@ -41,6 +42,7 @@ public:
     // ---- set-up -------------------------------------------------------------------------------
     int add_material(const Material<T, dim>& m);
     int add_body(const std::string& name, int material);
+    void add_collider(Collider<dim> c) { m_colliders.push_back(std::move(c)); }
     ParticleSet<T, dim>& particles() { return m_particles; }
 
     // ---- stepping -----------------------------------------------------------------------------
@@ -56,6 +58,7 @@ public:
     const ParticleSet<T, dim>& particles() const { return m_particles; }
     const std::vector<Material<T, dim>>& materials() const { return m_materials; }
     const std::vector<BodyInfo>& bodies() const { return m_bodies; }
+    const std::vector<Collider<dim>>& colliders() const { return m_colliders; }
     const SparseGrid<T, dim>& grid() const { return m_grid; }
     SparseGrid<T, dim>& grid() { return m_grid; }
     const StepPlan<T, dim>& plan() const { return m_plan; }
@@ -80,6 +83,7 @@ private:
     ParticleSet<T, dim> m_particles;
     std::vector<Material<T, dim>> m_materials;
     std::vector<BodyInfo> m_bodies;
+    std::vector<Collider<dim>> m_colliders;
     SparseGrid<T, dim> m_grid;
     std::vector<Mat<T, dim>> m_V0_tau;  ///< scratch: V0 tau per particle
     T m_time = T(0);
