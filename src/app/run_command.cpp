@@ -1,5 +1,6 @@
 #include "run_command.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -8,10 +9,14 @@
 #include <iostream>
 #include <memory>
 
+#include <unistd.h>
+
 #include <tbb/global_control.h>
 
 #include "matpoint/core/errors.h"
 #include "matpoint/core/format.h"
+#include "matpoint/core/json_reader.h"
+#include "matpoint/geometry/mesh.h"
 #include "matpoint/io/particle_cache.h"
 #include "matpoint/io/stats_writer.h"
 #include "matpoint/scene/scene_loader.h"
@@ -23,10 +28,53 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr const char* usage =
+    "usage: matpoint COMMAND [options]   (matpoint COMMAND --help for each)\n"
+    "  run SCENE.json [--out DIR] [--set /json/pointer=VALUE]... [--threads N] [--quiet]\n"
+    "  validate SCENE.json [--set ...]   check everything without simulating\n"
+    "  info CACHE.h5                     frames, particles, attributes, time span of a cache\n"
+    "  materials                         the material library: model, density, wave speed, stable dt\n"
+    "  mesh icosphere|torus|capsule|box OUT.obj   write a generated mesh\n"
+    "  version\n"
+    "exit codes: 0 done, 1 internal error, 2 bad input, 3 simulation failed, 4 output not writable\n";
+
+constexpr const char* run_help =
     "usage: matpoint run SCENE.json [--out DIR] [--set /json/pointer=VALUE]... [--threads N] [--quiet]\n"
-    "       matpoint validate SCENE.json [--set /json/pointer=VALUE]...\n"
-    "       matpoint help | version\n"
-    "exit codes: 0 done, 2 bad input, 3 simulation failed, 4 output not writable\n";
+    "Simulates SCENE and writes DIR/particles.h5, particles.xdmf, stats.csv, scene.resolved.json\n"
+    "(DIR defaults to out/<scene name>). --set replaces the value at a JSON pointer before validation;\n"
+    "VALUE is JSON, or a plain string where it is not valid JSON. --threads limits oneTBB's threads.\n"
+    "--quiet: no progress. Exit codes: 0 done, 2 bad input, 3 simulation failed, 4 output not writable.\n";
+constexpr const char* validate_help =
+    "usage: matpoint validate SCENE.json [--set /json/pointer=VALUE]...\n"
+    "Reads and checks the scene as run would, samples the bodies, and prints particles per body,\n"
+    "the memory estimate, each material's stable dt and the estimated number of steps. Exit 0 or 2.\n";
+constexpr const char* info_help =
+    "usage: matpoint info CACHE.h5\nPrints the frames, particle count, attributes and time span of a cache.\n";
+constexpr const char* materials_help =
+    "usage: matpoint materials\nLists materials/*.json (or $MATPOINT_MATERIAL_PATH): model, density, wave speed and\n"
+    "the stable explicit step at dx = 0.01 m with cfl 0.4.\n";
+constexpr const char* mesh_help =
+    "usage: matpoint mesh icosphere|torus|capsule|box OUT.obj\n"
+    "Writes a closed triangle mesh of unit size (icosphere radius 0.5, torus radii 0.35/0.15, capsule\n"
+    "radius 0.25 and length 1, unit box), centred at the origin; scale it in the scene.\n";
+
+/// Progress on stderr: one self-updating line on a terminal, plain log lines otherwise.
+struct Progress {
+    bool tty = isatty(fileno(stderr)) != 0;
+    void frame(int f, int frames, double t, const StepSummary& s, double wall, double total_wall) const {
+        const double eta = f > 0 ? total_wall / f * (frames - f) : 0;
+        const double rate = wall > 0 ? double(s.steps) / wall : 0;
+        if (tty) {
+            const int width = 24, done = int(std::lround(double(width) * f / frames));
+            std::fprintf(stderr, "\r  [%s%s] frame %d/%d  t = %.4f s  %.0f steps/s  ETA %.0f s   ",
+                         std::string(std::size_t(done), '#').c_str(), std::string(std::size_t(width - done), '.').c_str(), f,
+                         frames, t, rate, eta);
+            if (f == frames) std::fputc('\n', stderr);
+        } else {
+            std::fprintf(stderr, "  frame %d/%d  t = %.4f s  %ld steps  dt %.3g..%.3g s  %.2f s  ETA %.0f s\n", f, frames, t,
+                         s.steps, s.dt_min, s.dt_max, wall, eta);
+        }
+    }
+};
 
 template <int dim>
 std::vector<double> stats_values(const Simulation<double, dim>& sim, const StepSummary& s, double wall) {
@@ -63,6 +111,7 @@ int run_loaded(LoadedScene<dim>& scene, const RunOptions& o, const fs::path& out
     const int frames = std::max(1, int(std::ceil(scene.info.end_time / frame_dt - 1e-9)));
     long total_steps = 0;
     double total_wall = 0;
+    Progress progress;
     if (!o.quiet)
         std::fprintf(stderr, "matpoint: %s, %dD, %zu particles, %d frames to t = %s s\n", scene.info.name.c_str(), dim,
                      sim.particles().size(), frames, format_number(scene.info.end_time).c_str());
@@ -82,9 +131,7 @@ int run_loaded(LoadedScene<dim>& scene, const RunOptions& o, const fs::path& out
         total_wall += wall;
         cache.write_frame(f, make_frame_data(sim.particles(), double(sim.time())));
         stats.write_row(f, stats_values(sim, s, wall));
-        if (!o.quiet)
-            std::fprintf(stderr, "  frame %d/%d  t = %.4f s  %ld steps  dt %.3g..%.3g s  %.2f s\n", f, frames,
-                         double(sim.time()), s.steps, s.dt_min, s.dt_max, wall);
+        if (!o.quiet) progress.frame(f, frames, double(sim.time()), s, wall, total_wall);
     }
     const double rate = total_wall > 0 ? double(total_steps) * double(sim.particles().size()) / total_wall : 0;
     std::printf("matpoint: wrote %d frames of %zu particles to %s (particles.h5, particles.xdmf, stats.csv); "
@@ -114,6 +161,8 @@ int parse_run_options(const std::vector<std::string>& args, std::size_t first, R
             o.threads = int(n);
         } else if (a == "--quiet") {
             o.quiet = true;
+        } else if (a == "--help" || a == "-h") {
+            o.help = true;
         } else if (!a.empty() && a[0] == '-') {
             throw InputError("unknown option " + a);
         } else if (o.scene.empty()) {
@@ -122,7 +171,7 @@ int parse_run_options(const std::vector<std::string>& args, std::size_t first, R
             throw InputError("unexpected argument " + a);
         }
     }
-    if (o.scene.empty()) throw InputError("missing SCENE.json");
+    if (o.scene.empty() && !o.help) throw InputError("missing SCENE.json");
     return 0;
 }
 
@@ -145,17 +194,96 @@ int validate_scene(const RunOptions& o) {
     AnyScene scene = load_scene(o.scene, o.overrides);
     std::visit(
         [&](auto& s) {
-            const auto& sim = *s.sim;
-            std::printf("%s: valid %dD scene \"%s\": %zu particles, %zu bodies, %zu materials, dx = %s m, first dt = %s s\n",
-                        o.scene.c_str(), s.info.dim, s.info.name.c_str(), sim.particles().size(), sim.bodies().size(),
-                        sim.materials().size(), format_number(sim.dx()).c_str(),
-                        format_number(sim.next_dt(s.info.end_time)).c_str());
+            auto& sim = *s.sim;
+            constexpr int dim = std::decay_t<decltype(sim)>::dimension;
+            const auto& p = sim.particles();
+            std::printf("%s: valid %dD scene \"%s\": %zu particles, %zu bodies, %zu colliders, dx = %s m\n",
+                        o.scene.c_str(), dim, s.info.name.c_str(), p.size(), sim.bodies().size(),
+                        sim.colliders().size(), format_number(sim.dx()).c_str());
+            std::vector<std::size_t> per_body(sim.bodies().size(), 0);
+            std::vector<double> mass(sim.bodies().size(), 0);
+            for (std::size_t i = 0; i < p.size(); ++i) ++per_body[std::size_t(p.body[i])], mass[std::size_t(p.body[i])] += p.m[i];
+            for (std::size_t b = 0; b < per_body.size(); ++b) {
+                const auto& m = sim.materials()[std::size_t(sim.bodies()[b].material)];
+                std::printf("  body %-12s %9zu particles, %s kg, material %s (%s)\n", sim.bodies()[b].name.c_str(),
+                            per_body[b], format_number(mass[b]).c_str(), m.name.c_str(), m.model_name());
+            }
             for (const auto& m : sim.materials())
-                std::printf("  material %s: %s, density %s kg/m^3, stable dt %s s\n", m.name.c_str(), m.model_name(),
-                            format_number(m.density).c_str(),
-                            format_number(m.stable_dt(sim.dx(), sim.solver().cfl)).c_str());
+                std::printf("  material %-12s stable dt %s s (wave speed %s m/s)\n", m.name.c_str(),
+                            format_number(m.stable_dt(sim.dx(), sim.solver().cfl)).c_str(),
+                            format_number(m.wave_speed()).c_str());
+            // One P2G builds the real grid: its size, not a guess.
+            sim.transfer_to_grid(0.0);
+            const double particle_bytes = double(p.size()) * double(particle_bytes_per_particle<double, dim>());
+            const double grid_bytes = double(sim.grid().node_count()) * double(grid_bytes_per_node<double, dim>());
+            const double dt = sim.next_dt(s.info.end_time);
+            std::printf("  memory about %s MiB (particles %s MiB, grid %zu blocks %s MiB)\n",
+                        format_number((particle_bytes + grid_bytes) / 1048576.0).c_str(),
+                        format_number(particle_bytes / 1048576.0).c_str(), sim.grid().block_count(),
+                        format_number(grid_bytes / 1048576.0).c_str());
+            std::printf("  first dt %s s: about %s steps to t = %s s (more if the flow speeds up), %d frames\n",
+                        format_number(dt).c_str(), format_number(std::ceil(s.info.end_time / dt)).c_str(),
+                        format_number(s.info.end_time).c_str(),
+                        int(std::ceil(s.info.end_time * s.info.frame_rate - 1e-9)));
         },
         scene);
+    return 0;
+}
+
+int cache_info(const std::string& path) {
+    const CacheInfo c = read_cache_info(path);
+    std::printf("%s: %dD cache, %d frames, %zu particles, t = %s .. %s s, dx = %s m\n", path.c_str(), c.dim, c.frames,
+                c.particles, format_number(c.t_first).c_str(), format_number(c.t_last).c_str(),
+                format_number(c.dx).c_str());
+    std::string names;
+    for (const auto& n : c.materials) names += (names.empty() ? "" : ", ") + n;
+    std::printf("  materials: %s\n  datasets per frame: %s\n", names.c_str(), c.datasets.c_str());
+    return 0;
+}
+
+int list_materials() {
+    const fs::path dir = material_search_dir();
+    std::vector<fs::path> files;
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(dir, ec))
+        if (e.path().extension() == ".json") files.push_back(e.path());
+    if (ec) throw InputError(dir.string() + ": cannot list materials: " + ec.message());
+    std::sort(files.begin(), files.end());
+    std::printf("materials in %s (stable dt at dx = 0.01 m, cfl 0.4):\n", dir.string().c_str());
+    std::printf("  %-14s %-20s %10s %12s %12s\n", "name", "model", "density", "wave speed", "stable dt");
+    for (const fs::path& f : files) {
+        std::ifstream in(f);
+        nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+        if (j.is_discarded()) throw InputError(f.string() + ": invalid JSON");
+        JsonReader r(j, f.string());
+        const Material<double, 3> m = read_material<double, 3>(r, f.stem().string());
+        const double dt = m.stable_dt(0.01, 0.4);
+        std::printf("  %-14s %-20s %10s %10s m/s %10s s\n", m.name.c_str(), m.model_name(),
+                    format_number(m.density).c_str(), format_number(m.wave_speed()).c_str(),
+                    format_number(dt).c_str());
+    }
+    return 0;
+}
+
+int write_mesh(const std::string& kind, const std::string& path) {
+    TriangleMesh m;
+    if (kind == "icosphere")
+        m = make_icosphere(0.5, 4);
+    else if (kind == "torus")
+        m = make_torus(0.35, 0.15, 96, 48);
+    else if (kind == "capsule")
+        m = make_capsule(0.25, 0.25, 48);
+    else if (kind == "box")
+        m = make_box_mesh(Vec<double, 3>::Constant(-0.5), Vec<double, 3>::Constant(0.5));
+    else
+        throw InputError("mesh: unknown kind \"" + kind + "\" (known: icosphere, torus, capsule, box)");
+    try {
+        write_obj(m, path, "matpoint mesh " + kind + ": " + std::to_string(m.vertices.size()) + " vertices, " +
+                               std::to_string(m.faces.size()) + " triangles, closed");
+    } catch (const MeshError& e) {
+        throw IoError(e.what());
+    }
+    std::printf("%s: %s, %zu vertices, %zu triangles\n", path.c_str(), kind.c_str(), m.vertices.size(), m.faces.size());
     return 0;
 }
 
@@ -169,16 +297,37 @@ int main_with_args(const std::vector<std::string>& args) {
             std::printf("matpoint 0.1.0\n");
             return 0;
         }
+        const bool help = args.size() > 1 && (args[1] == "--help" || args[1] == "-h");
+        auto show = [](const char* text) {
+            std::fputs(text, stdout);
+            return 0;
+        };
         RunOptions o;
         if (args[0] == "run") {
+            if (help) return show(run_help);
             parse_run_options(args, 1, o);
             return run_scene(o);
         }
         if (args[0] == "validate") {
+            if (help) return show(validate_help);
             parse_run_options(args, 1, o);
             return validate_scene(o);
         }
-        throw InputError("unknown command \"" + args[0] + "\" (known: run, validate, help, version)");
+        if (args[0] == "info") {
+            if (help) return show(info_help);
+            if (args.size() != 2) throw InputError("info: expected one CACHE.h5");
+            return cache_info(args[1]);
+        }
+        if (args[0] == "materials") {
+            if (help) return show(materials_help);
+            return list_materials();
+        }
+        if (args[0] == "mesh") {
+            if (help) return show(mesh_help);
+            if (args.size() != 3) throw InputError("mesh: expected KIND OUT.obj");
+            return write_mesh(args[1], args[2]);
+        }
+        throw InputError("unknown command \"" + args[0] + "\" (known: run, validate, info, materials, mesh, help, version)");
     } catch (const InputError& e) {
         std::fprintf(stderr, "matpoint: error: %s\n", e.what());
         return 2;

@@ -12,10 +12,14 @@ struct RunOptions {
     std::vector<std::string> overrides;
     int threads = 0;  ///< 0: all cores
     bool quiet = false;
+    bool help = false;
 };
 
 int run_scene(const RunOptions& o);
 int validate_scene(const RunOptions& o);
+int cache_info(const std::string& path);
+int list_materials();
+int write_mesh(const std::string& kind, const std::string& path);
 /// Parses argv (after the program name) and runs the subcommand.
 int main_with_args(const std::vector<std::string>& args);
 

@@ -5,6 +5,7 @@
 #include <hdf5.h>
 
 #include <cstdlib>
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -129,4 +130,76 @@ TEST_CASE("end to end: a blow-up exits 3 with one line, earlier frames stay read
     const int frames = frame_count((out / "particles.h5").string());
     CHECK(frames >= 1);
     for (int f = 0; f < frames; ++f) CHECK(read_frame((out / "particles.h5").string(), f).n > 0);
+}
+
+TEST_CASE("bad input: exit 2, one line FILE: /pointer: message, and no particles.h5", "[app][scene]") {
+    struct Bad {
+        const char* what;
+        std::string scene;     // full text (for syntax errors) or empty to use a --set on small_scene
+        std::string set;       // --set override
+        std::string expected;  // a part of the message after "FILE: "
+    };
+    const std::vector<Bad> cases = {
+        {"syntax", "{\"dim\": 2,\n \"dx\": }", "", ": invalid JSON: parse error at line 2, column 8"},
+        {"unknown key", "", "/domain/boundry=\"slip\"", "/domain/boundry: unknown key \"boundry\""},
+        {"wrong type", "", "/dx=\"small\"", "/dx: expected a number, got string \"small\""},
+        {"missing key", "", "/bodies/0/shape={\"type\": \"box\", \"min\": [0, 0]}", "/bodies/0/shape/max: missing required key"},
+        {"vector length", "", "/gravity=[0, -9.81, 0]", "/gravity: expected an array of 2 numbers"},
+        {"dim", "", "/dim=4", "/dim: expected 2 or 3, got 4"},
+        {"dx", "", "/dx=0", "/dx: expected a positive number, got 0"},
+        {"domain", "", "/domain/max=[0, 0.5]", "/domain/max: every component must exceed min"},
+        {"ppc low", "", "/bodies/0/particles_per_cell=0.5", "/bodies/0/particles_per_cell: must lie in [1, 64], got 0.5"},
+        {"ppc high", "", "/bodies/0/particles_per_cell=100", "/bodies/0/particles_per_cell: must lie in [1, 64], got 100"},
+        {"poisson", "", "/bodies/1/material={\"model\": \"neo_hookean\", \"density\": 1000, \"youngs_modulus\": 1e5, \"poisson_ratio\": 0.5}",
+         "/bodies/1/material/poisson_ratio: must lie in (-1, 0.5)"},
+        {"poisson low", "", "/bodies/1/material={\"model\": \"neo_hookean\", \"density\": 1000, \"youngs_modulus\": 1e5, \"poisson_ratio\": -1}",
+         "/bodies/1/material/poisson_ratio: must lie in (-1, 0.5)"},
+        {"density", "", "/bodies/1/material={\"model\": \"neo_hookean\", \"density\": 0, \"youngs_modulus\": 1e5, \"poisson_ratio\": 0.3}",
+         "/bodies/1/material/density: expected a positive number, got 0"},
+        {"modulus", "", "/bodies/1/material={\"model\": \"neo_hookean\", \"density\": 1000, \"youngs_modulus\": -5, \"poisson_ratio\": 0.3}",
+         "/bodies/1/material/youngs_modulus: expected a positive number, got -5"},
+        {"unknown material", "", "/bodies/0/material=\"lava\"", "/bodies/0/material: unknown material \"lava\" (known: "},
+        {"unknown model", "", "/bodies/1/material={\"model\": \"neohookean\", \"density\": 1000}",
+         "/bodies/1/material/model: unknown model \"neohookean\" (known: "},
+        {"vector length for dim 3", "", "/dim=3", "/domain/min: expected an array of 3 numbers"},
+        {"outside", "", "/bodies/0/shape={\"type\": \"box\", \"min\": [2, 2], \"max\": [3, 3]}",
+         "/bodies/0/shape: body \"water\" extends outside the domain"},
+        {"no bodies", "", "/bodies=[]", "/bodies: a scene needs at least one body"},
+        {"zero particles", "", "/bodies/1/shape/radius=0.001", "/bodies/1/shape: body \"jelly\" has no particles"},
+        {"memory", "", "/dx=1e-5", "/bodies/0/particles_per_cell: about "},
+    };
+    const fs::path out = fs::temp_directory_path() / "matpoint_bad_input_out";
+    for (const Bad& c : cases) {
+        INFO(c.what);
+        fs::remove_all(out);
+        const fs::path scene = write_scene("matpoint_bad_case.json", c.scene.empty() ? small_scene : c.scene);
+        std::string args = "run " + scene.string() + " --quiet --out " + out.string();
+        if (!c.set.empty()) args += " --set '" + c.set + "'";
+        std::string err;
+        CHECK(run_matpoint(args, &err) == 2);
+        INFO(err);
+        CHECK(err.rfind("matpoint: error: " + scene.string() + ": /", 0) == 0);
+        CHECK(err.find(c.expected) != std::string::npos);
+        CHECK(std::count(err.begin(), err.end(), '\n') == 1);
+        CHECK(!fs::exists(out / "particles.h5"));
+    }
+}
+
+TEST_CASE("command line: validate, info, materials, mesh and --help answer", "[app]") {
+    const fs::path scene = write_scene("matpoint_cli.json", small_scene);
+    CHECK(run_matpoint("validate " + scene.string()) == 0);
+    CHECK(run_matpoint("materials") == 0);
+    CHECK(run_matpoint("run --help") == 0);
+    CHECK(run_matpoint("--version") == 0);
+    const fs::path mesh = fs::temp_directory_path() / "matpoint_cli_torus.obj";
+    CHECK(run_matpoint("mesh torus " + mesh.string()) == 0);
+    CHECK(fs::file_size(mesh) > 1000);
+    const fs::path out = fs::temp_directory_path() / "matpoint_cli_out";
+    fs::remove_all(out);
+    REQUIRE(run_matpoint("run " + scene.string() + " --quiet --out " + out.string()) == 0);
+    CHECK(run_matpoint("info " + (out / "particles.h5").string()) == 0);
+    const CacheInfo c = read_cache_info((out / "particles.h5").string());
+    CHECK(c.frames == 3);
+    CHECK(c.materials == std::vector<std::string>{"water_fast", "jelly"});
+    CHECK(run_matpoint("info /no/such.h5") != 0);
 }

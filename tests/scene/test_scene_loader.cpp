@@ -78,7 +78,7 @@ TEST_CASE("scene: --set overrides by JSON pointer, strings taken as plain string
 TEST_CASE("scene: bad input is one line naming the file and the JSON pointer", "[scene]") {
     const std::string f = MATPOINT_SOURCE_DIR "/scenes/test.json: ";
     CHECK(error_of(dam_break(), {"/bodies/1/material/model=\"neohookean\""}) ==
-          f + "/bodies/1/material/model: unknown model \"neohookean\" (known: volumetric_fluid, neo_hookean, fixed_corotated)");
+          f + "/bodies/1/material/model: unknown model \"neohookean\" (known: volumetric_fluid, neo_hookean, fixed_corotated, st_venant_kirchhoff)");
     CHECK(error_of(dam_break(), {"/solver/transfer=apci"}) ==
           f + "/solver/transfer: unknown value \"apci\" (known: pic, flip, apic)");
     CHECK(error_of(dam_break(), {"/dx=-1"}) == f + "/dx: expected a positive number, got -1");

@@ -15,7 +15,9 @@ std::vector<Vec<double, dim>> lattice(const Vec<double, dim>& lo, const Vec<doub
     IVec<dim> n;
     Vec<double, dim> step;
     for (int a = 0; a < dim; ++a) {
-        n[a] = std::max(1, int(std::lround((hi[a] - lo[a]) / s)));
+        // A body thinner than half a spacing gets no particles (and the scene an error).
+        n[a] = int(std::lround((hi[a] - lo[a]) / s));
+        if (n[a] == 0) return {};
         step[a] = (hi[a] - lo[a]) / n[a];
     }
     std::uniform_real_distribution<double> u(-0.5, 0.5);

@@ -2,6 +2,7 @@
 
 #include <hdf5.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -211,6 +212,52 @@ FrameData read_frame(const std::string& h5_path, int index) {
     f.material = read_dataset<std::int32_t>(g, "material", H5T_NATIVE_INT32, f.n, where);
     f.id = read_dataset<std::int64_t>(g, "id", H5T_NATIVE_INT64, f.n, where);
     return f;
+}
+
+}  // namespace matpoint
+
+namespace matpoint {
+
+CacheInfo read_cache_info(const std::string& h5_path) {
+    CacheInfo c;
+    c.frames = frame_count(h5_path);
+    if (c.frames == 0) throw IoError(h5_path + ": no frames");
+    const FrameData first = read_frame(h5_path, 0), last = read_frame(h5_path, c.frames - 1);
+    c.dim = first.dim;
+    c.particles = first.n;
+    c.t_first = first.time;
+    c.t_last = last.time;
+    H5Handle file(H5Fopen(h5_path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+    if (file < 0) throw IoError(h5_path + ": cannot open");
+    {
+        H5Handle a(H5Aopen(file, "dx", H5P_DEFAULT), H5Aclose);
+        if (a >= 0) H5Aread(a, H5T_NATIVE_DOUBLE, &c.dx);
+    }
+    {
+        H5Handle a(H5Aopen(file, "materials", H5P_DEFAULT), H5Aclose);
+        if (a >= 0) {
+            H5Handle space(H5Aget_space(a), H5Sclose);
+            const hssize_t n = H5Sget_simple_extent_npoints(space);
+            H5Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
+            H5Tset_size(type, H5T_VARIABLE);
+            std::vector<char*> names(std::size_t(std::max<hssize_t>(n, 0)));
+            if (n > 0 && H5Aread(a, type, names.data()) >= 0) {
+                for (char* s : names) c.materials.emplace_back(s ? s : "");
+                H5Dvlen_reclaim(type, space, H5P_DEFAULT, names.data());
+            }
+        }
+    }
+    H5Handle g(H5Gopen2(file, "/frames/000000", H5P_DEFAULT), H5Gclose);
+    if (g >= 0) {
+        H5G_info_t info;
+        if (H5Gget_info(g, &info) >= 0)
+            for (hsize_t k = 0; k < info.nlinks; ++k) {
+                char name[256];
+                if (H5Lget_name_by_idx(g, ".", H5_INDEX_NAME, H5_ITER_INC, k, name, sizeof name, H5P_DEFAULT) > 0)
+                    c.datasets += (c.datasets.empty() ? "" : ", ") + std::string(name);
+            }
+    }
+    return c;
 }
 
 }  // namespace matpoint

@@ -77,6 +77,16 @@ private:
     std::vector<Written> m_frames;
 };
 
+/// Summary of a cache file (matpoint info).
+struct CacheInfo {
+    int dim = 0, frames = 0;
+    std::size_t particles = 0;
+    double dx = 0, t_first = 0, t_last = 0;
+    std::vector<std::string> materials;
+    std::string datasets;  ///< names of the datasets of the first frame, comma separated
+};
+CacheInfo read_cache_info(const std::string& h5_path);
+
 /// Reads one frame back (tests, tools). Throws IoError.
 FrameData read_frame(const std::string& h5_path, int index);
 /// Number of frames in a cache.

@@ -13,6 +13,7 @@
 #include "matpoint/core/json_reader.h"
 #include "matpoint/materials/fixed_corotated.h"
 #include "matpoint/materials/neo_hookean.h"
+#include "matpoint/materials/st_venant_kirchhoff.h"
 #include "matpoint/materials/volumetric_fluid.h"
 
 namespace matpoint {
@@ -25,7 +26,7 @@ struct ModelList {
 };
 
 /// Registration: one entry per constitutive model.
-using AllModels = ModelList<VolumetricFluid, NeoHookean, FixedCorotated>;
+using AllModels = ModelList<VolumetricFluid, NeoHookean, FixedCorotated, StVenantKirchhoff>;
 
 template <class T, int dim>
 using ModelVariant = typename AllModels::template Variant<T, dim>;
@@ -55,6 +56,11 @@ struct Material {
         return std::visit([](const auto& m) { return std::decay_t<decltype(m)>::requires_positive_J; }, model);
     }
 
+    /// Wave speed at rest [m/s]: sqrt((lambda + 2 mu) / rho) for solids, sqrt(kappa / rho) for fluids.
+    T wave_speed() const {
+        return std::visit([&](const auto& m) { return m.wave_speed(density); }, model);
+    }
+
     /// Largest stable explicit step on a grid of spacing dx [Jiang et al. 2016, course notes sec. 9]:
     /// dt <= cfl dx / c with c the material's wave speed, and dt <= dx^2 / (2 dim nu) for viscosity.
     T stable_dt(T dx, T cfl) const {
@@ -76,6 +82,7 @@ Material<T, dim> read_material(JsonReader& r, const std::string& name) {
     mat.name = name;
     const std::string model = r.string("model");
     r.string_or("description", "");
+    r.string_or("source", "");
     mat.density = T(r.positive("density"));
     bool found = false;
     [&]<template <class, int> class... Ms>(ModelList<Ms...>) {

@@ -8,6 +8,8 @@
 #include <map>
 #include <set>
 
+#include <unistd.h>
+
 #include "matpoint/core/errors.h"
 #include "matpoint/core/format.h"
 #include "matpoint/core/json_reader.h"
@@ -28,7 +30,7 @@ json read_json_file(const std::string& path) {
     } catch (const json::parse_error& e) {
         std::string what = e.what();
         const auto k = what.find("parse error");
-        throw InputError(path + ": invalid JSON: " + (k == std::string::npos ? what : what.substr(k)));
+        throw InputError(path + ": /: invalid JSON: " + (k == std::string::npos ? what : what.substr(k)));
     }
 }
 
@@ -219,6 +221,7 @@ LoadedScene<dim> build(json scene, const std::string& file) {
     std::vector<JsonReader> bodies = root.object_array("bodies");
     if (bodies.empty()) root.fail("bodies", "a scene needs at least one body");
     std::set<std::string> body_names;
+    double expected_particles = 0;
     for (std::size_t bi = 0; bi < bodies.size(); ++bi) {
         JsonReader& b = bodies[bi];
         const std::string name = b.string_or("name", "body" + std::to_string(bi));
@@ -289,6 +292,17 @@ LoadedScene<dim> build(json scene, const std::string& file) {
         if ((shape.bounds_min().array() < domain.min.array()).any() ||
             (shape.bounds_max().array() > domain.max.array()).any())
             throw InputError(file + ": " + sp + ": body \"" + name + "\" extends outside the domain");
+        // Refuse before sampling what would not fit: expected particles x bytes per particle.
+        expected_particles += shape.volume() * ppc / std::pow(dx, dim);
+        {
+            const double bytes = expected_particles * double(particle_bytes_per_particle<double, dim>()) * 1.5;
+            const double ram = double(sysconf(_SC_PHYS_PAGES)) * double(sysconf(_SC_PAGE_SIZE));
+            if (ram > 0 && bytes > ram)
+                throw InputError(file + ": " + b.pointer_of("particles_per_cell") + ": about " +
+                                 format_number(expected_particles) + " particles need about " +
+                                 format_number(bytes / 1073741824.0) + " GiB, more than this machine's " +
+                                 format_number(ram / 1073741824.0) + " GiB (raise dx or lower particles_per_cell)");
+        }
         const std::vector<Vec<double, dim>> xs = sample_shape(shape, dx, ppc, sampling, std::uint64_t(seed));
         if (xs.empty())
             throw InputError(file + ": " + sp + ": body \"" + name +

@@ -34,9 +34,23 @@ struct Totals {
     AngularVec<double, dim> angular_momentum = AngularVec<double, dim>::Zero();
 };
 
+/// Bytes held per particle: the particle arrays plus the per-step scratch (stress, sort keys).
+template <class T, int dim>
+constexpr std::size_t particle_bytes_per_particle() {
+    return 2 * sizeof(Vec<T, dim>) + 3 * sizeof(T) + 2 * sizeof(Mat<T, dim>) + 2 * sizeof(std::int32_t) +
+           sizeof(std::int64_t) + sizeof(Mat<T, dim>) + sizeof(std::pair<std::uint64_t, std::uint32_t>) +
+           sizeof(std::uint32_t);
+}
+/// Bytes per active grid node: mass, velocity, old velocity.
+template <class T, int dim>
+constexpr std::size_t grid_bytes_per_node() {
+    return sizeof(T) + 2 * sizeof(Vec<T, dim>);
+}
+
 template <class T, int dim>
 class Simulation {
 public:
+    static constexpr int dimension = dim;
     Simulation(const Domain<T, dim>& domain, T dx, const Vec<T, dim>& gravity, const SolverSettings& solver);
 
     // ---- set-up -------------------------------------------------------------------------------
