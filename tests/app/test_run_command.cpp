@@ -203,3 +203,16 @@ TEST_CASE("command line: validate, info, materials, mesh and --help answer", "[a
     CHECK(c.materials == std::vector<std::string>{"water_fast", "jelly"});
     CHECK(run_matpoint("info /no/such.h5") != 0);
 }
+
+TEST_CASE("end to end: scene.resolved.json reruns the same simulation bit for bit", "[app][2d]") {
+    const fs::path scene = write_scene("matpoint_rerun.json", small_scene);
+    const fs::path a = fs::temp_directory_path() / "matpoint_rerun_a", b = fs::temp_directory_path() / "matpoint_rerun_b";
+    fs::remove_all(a);
+    fs::remove_all(b);
+    REQUIRE(run_matpoint("run " + scene.string() + " --quiet --set '/solver={\"transfer\":\"flip\"}' --out " + a.string()) == 0);
+    REQUIRE(run_matpoint("run " + (a / "scene.resolved.json").string() + " --quiet --out " + b.string()) == 0);
+    const FrameData fa = read_frame((a / "particles.h5").string(), 2), fb = read_frame((b / "particles.h5").string(), 2);
+    CHECK(fa.position == fb.position);
+    CHECK(fa.velocity == fb.velocity);
+    CHECK(fa.J == fb.J);
+}

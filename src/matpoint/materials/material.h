@@ -83,6 +83,7 @@ Material<T, dim> read_material(JsonReader& r, const std::string& name) {
     const std::string model = r.string("model");
     r.string_or("description", "");
     r.string_or("source", "");
+    r.allow("name");  // written by scene.resolved.json
     mat.density = T(r.positive("density"));
     bool found = false;
     [&]<template <class, int> class... Ms>(ModelList<Ms...>) {

@@ -118,6 +118,13 @@ Shape<dim> read_shape(JsonReader r, const std::string& scene_file) {
     return s;
 }
 
+/// In the resolved scene a mesh path is absolute, so that the scene reruns from anywhere.
+void absolute_mesh_path(nlohmann::json& shape, const std::string& scene_file) {
+    if (!shape.contains("path") || !shape["path"].is_string()) return;
+    const fs::path rel = shape["path"].get<std::string>();
+    shape["path"] = fs::absolute(rel.is_absolute() ? rel : fs::path(scene_file).parent_path() / rel).lexically_normal().string();
+}
+
 /// Named materials: <scene dir>/materials/NAME.json first, then material_search_dir()/NAME.json.
 std::string find_material_file(const std::string& scene_file, const std::string& name) {
     const fs::path local = fs::path(scene_file).parent_path() / "materials" / (name + ".json");
@@ -154,6 +161,7 @@ LoadedScene<dim> build(json scene, const std::string& file) {
     out.info.name = root.string_or("name", fs::path(file).stem().string());
     root.string_or("description", "");
     json resolved = scene;
+    resolved["name"] = out.info.name;
 
     // ---- domain, grid, time -------------------------------------------------------------------
     JsonReader dom = root.object("domain");
@@ -250,7 +258,7 @@ LoadedScene<dim> build(json scene, const std::string& file) {
             }
         } else if (mj.is_object()) {
             material_json = mj;
-            std::string mname = name;
+            std::string mname = mj.contains("name") && mj["name"].is_string() ? mj["name"].get<std::string>() : name;
             while (material_index.count(mname)) mname += "_";
             JsonReader mr(mj, file, b.pointer_of("material"));
             mat = sim.add_material(read_material<double, dim>(mr, mname));
@@ -263,6 +271,7 @@ LoadedScene<dim> build(json scene, const std::string& file) {
         const Material<double, dim>& material = sim.materials()[std::size_t(mat)];
 
         const Shape<dim> shape = read_shape<dim>(b.object("shape"), file);
+        absolute_mesh_path(resolved["bodies"][bi]["shape"], file);
         const double ppc = b.positive_or("particles_per_cell", double(1 << dim));
         if (ppc < 1 || ppc > 64)
             b.fail("particles_per_cell", "must lie in [1, 64], got " + format_number(ppc));
@@ -287,6 +296,11 @@ LoadedScene<dim> build(json scene, const std::string& file) {
         }
         const std::string initial = b.choice("initial_state", {"rest", "hydrostatic"}, "rest");
         b.finish();
+        resolved["bodies"][bi]["name"] = name;
+        resolved["bodies"][bi]["initial_state"] = initial;
+        resolved["bodies"][bi]["velocity"] = std::vector<double>(v0.data(), v0.data() + dim);
+        resolved["bodies"][bi]["angular_velocity"] =
+            dim == 2 ? nlohmann::json(omega[0]) : nlohmann::json(std::vector<double>(omega.data(), omega.data() + omega.size()));
 
         const std::string sp = b.pointer_of("shape");
         if ((shape.bounds_min().array() < domain.min.array()).any() ||
@@ -363,6 +377,7 @@ LoadedScene<dim> build(json scene, const std::string& file) {
             JsonReader& c = colliders[ci];
             c.string_or("name", "collider" + std::to_string(ci));
             Shape<dim> shape = read_shape<dim>(c.object("shape"), file);
+            absolute_mesh_path(resolved["colliders"][ci]["shape"], file);
             const std::string mode = c.choice("mode", {"sticky", "slip", "separate"}, "slip");
             const double friction = c.positive_or("friction", 0.0, true);
             const Vec<double, dim> v = read_vec_or<dim>(c, "velocity", Vec<double, dim>::Zero());
@@ -378,6 +393,7 @@ LoadedScene<dim> build(json scene, const std::string& file) {
             }
             c.finish();
             resolved["colliders"][ci]["mode"] = mode;
+            resolved["colliders"][ci]["velocity"] = std::vector<double>(v.data(), v.data() + dim);
             resolved["colliders"][ci]["friction"] = friction;
             sim.add_collider(Collider<dim>(std::move(shape),
                                            mode == "sticky" ? BoundaryMode::sticky
