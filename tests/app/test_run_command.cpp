@@ -5,6 +5,7 @@
 #include <hdf5.h>
 
 #include <cstdlib>
+#include <unistd.h>
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
@@ -19,7 +20,10 @@ namespace fs = std::filesystem;
 namespace {
 
 int run_matpoint(const std::string& args, std::string* err = nullptr) {
-    const fs::path log = fs::temp_directory_path() / "matpoint_test_stderr.txt";
+    // One log per call and process: ctest runs the cases in parallel.
+    static int calls = 0;
+    const fs::path log = fs::temp_directory_path() /
+                         ("matpoint_test_stderr_" + std::to_string(getpid()) + "_" + std::to_string(++calls) + ".txt");
     const std::string cmd = std::string(MATPOINT_BINARY) + " " + args + " 2> " + log.string() + " > /dev/null";
     const int status = std::system(cmd.c_str());
     if (err) {
