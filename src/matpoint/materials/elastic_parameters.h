@@ -33,9 +33,4 @@ inline LameParameters read_lame_parameters(JsonReader& r) {
     return p;
 }
 
-/// Elastic P-wave speed sqrt((lambda + 2 mu) / rho) [m/s].
-inline double elastic_wave_speed(const LameParameters& p, double density) {
-    return std::sqrt((p.lambda + 2.0 * p.mu) / density);
-}
-
 }  // namespace matpoint

@@ -19,13 +19,8 @@ struct StVenantKirchhoff {
     static constexpr bool uses_F = true;
     static constexpr bool requires_positive_J = false;
 
-    struct Params {
-        double mu = 0, lambda = 0;
-    };
-    static Params read(JsonReader& r) {
-        const LameParameters l = read_lame_parameters(r);
-        return {l.mu, l.lambda};
-    }
+    using Params = LameParameters;
+    static Params read(JsonReader& r) { return read_lame_parameters(r); }
 
     T mu = T(0), lambda = T(0);
     StVenantKirchhoff() = default;
