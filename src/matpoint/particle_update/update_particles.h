@@ -45,9 +45,11 @@ inline void collide_particle(const std::vector<Collider<dim>>& colliders, double
             if (c.crosses(a, t, b, t + dt, n)) b = a;
             contact = true;
         }
-        const double phi = c.phi(b, t + dt, &n);
-        if (phi < 0 && n.squaredNorm() > 0) {
-            b -= phi * n;
+        Vec<double, dim> n_phi;
+        const double phi = c.phi(b, t + dt, &n_phi);
+        if (phi < 0 && n_phi.squaredNorm() > 0) {
+            b -= phi * n_phi;
+            n = n_phi;
             contact = true;
         }
         if (!contact) continue;
