@@ -306,7 +306,8 @@ LoadedScene<dim> build(json scene, const std::string& file) {
         if ((shape.bounds_min().array() < domain.min.array()).any() ||
             (shape.bounds_max().array() > domain.max.array()).any())
             throw InputError(file + ": " + sp + ": body \"" + name + "\" extends outside the domain");
-        // Refuse before sampling what would not fit: expected particles x bytes per particle.
+        // Refuse before sampling what would not fit: expected particles x bytes per particle, with
+        // half again for the grid and the sampling's candidate points.
         expected_particles += shape.volume() * ppc / std::pow(dx, dim);
         {
             const double bytes = expected_particles * double(particle_bytes_per_particle<double, dim>()) * 1.5;
