@@ -99,10 +99,11 @@ TEST_CASE("mesh: closed shared meshes load, mass = density x volume, every parti
         CHECK(std::abs(mass - 1000.0 * solid.volume()) < 1e-9 * mass);
         const auto in = solid.inside(xs);
         CHECK(std::count(in.begin(), in.end(), 1) == std::ptrdiff_t(xs.size()));
-        // Lattice estimate of the volume, (number of particles) x (lattice cell volume), agrees to
-        // the sampling error of a few lattice cells over the surface.
+        // Lattice estimate of the volume, (number of particles) x (lattice cell volume): an
+        // independent check of the inside test. Its error is the surface layer of lattice cells
+        // that is half in, half out: measured 0.3-2.3% for these meshes at this spacing.
         const double lattice_volume = double(p.size()) * std::pow(0.04, 3) / 8.0;
-        CHECK(lattice_volume == Approx(solid.volume()).epsilon(0.1));
+        CHECK(lattice_volume == Approx(solid.volume()).epsilon(0.05));
     }
 }
 

@@ -54,10 +54,9 @@ void check_model() {
         // Frame indifference
         const Mat<double, dim> R = test::random_rotation<dim>(rng);
         CHECK(model.psi(R * F) == Approx(model.psi(F)).epsilon(1e-10).margin(1e-8));
-        // The engine's Kirchhoff stress is P F^T (for fluids at rest, grad v = 0).
+        // The engine's Kirchhoff stress is P F^T (fluids get J only, and grad v = 0 here).
         const Mat<double, dim> tau = model.kirchhoff(Model::uses_F ? F : I, F.determinant(), Mat<double, dim>::Zero());
-        if constexpr (Model::uses_F) CHECK((tau - P * F.transpose()).norm() < 1e-9 * scale);
-        else CHECK((tau - P * F.transpose()).norm() < 1e-9 * scale);
+        CHECK((tau - P * F.transpose()).norm() < 1e-9 * scale);
     }
 
     // Small-strain limit: P(I + eps) = lambda tr(eps) I + 2 mu eps + O(|eps|^2) for symmetric eps.

@@ -67,6 +67,8 @@ public:
                  Vec<double, dim>& n) const;
     /// A sphere around the obstacle at time t (centre, radius): nodes outside it cannot touch.
     double bounding_radius() const { return m_radius; }
+    /// Spacing of the sampled distances (the grid's dx): their interpolation error is below it.
+    double spacing() const { return m_h; }
 
 private:
     double local_phi(const Vec<double, dim>& y, Vec<double, dim>* grad) const;

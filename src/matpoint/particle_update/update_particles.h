@@ -38,9 +38,13 @@ inline void collide_particle(const std::vector<Collider<dim>>& colliders, double
     for (const Collider<dim>& c : colliders) {
         const Vec<double, dim> a = x0.template cast<double>();
         Vec<double, dim> b = x.template cast<double>();
+        // Cheap rejections first: outside the bounding sphere nothing can touch; the triangle
+        // query only runs where the sampled distance says the step may reach the surface.
+        const double reach = (b - a).norm() + c.spacing();
+        if ((a - c.centre(t)).norm() > c.bounding_radius() + reach) continue;
         Vec<double, dim> n;
         bool contact = false;
-        if (c.is_mesh() && c.crosses(a, t, b, t + dt, n)) {
+        if (c.is_mesh() && std::abs(c.phi(a, t)) <= reach && c.crosses(a, t, b, t + dt, n)) {
             b -= (b - a).dot(n) * n;  // keep the tangential part of the move
             if (c.crosses(a, t, b, t + dt, n)) b = a;
             contact = true;

@@ -118,6 +118,24 @@ Shape<dim> read_shape(JsonReader r, const std::string& scene_file) {
     return s;
 }
 
+BoundaryMode boundary_mode(const std::string& name) {
+    return name == "sticky" ? BoundaryMode::sticky : name == "slip" ? BoundaryMode::slip : BoundaryMode::separate;
+}
+
+/// `angular_velocity` [rad/s]: a number in 2D (about z), a vector in 3D; zero when absent.
+template <int dim>
+AngularVec<double, dim> read_angular_velocity(JsonReader& r) {
+    AngularVec<double, dim> omega = AngularVec<double, dim>::Zero();
+    if (!r.has("angular_velocity")) {
+        r.allow("angular_velocity");
+    } else if constexpr (dim == 2) {
+        omega[0] = r.number("angular_velocity");
+    } else {
+        omega = read_vec<3>(r, "angular_velocity");
+    }
+    return omega;
+}
+
 /// In the resolved scene a mesh path is absolute, so that the scene reruns from anywhere.
 void absolute_mesh_path(nlohmann::json& shape, const std::string& scene_file) {
     if (!shape.contains("path") || !shape["path"].is_string()) return;
@@ -146,10 +164,6 @@ std::string known_materials(const std::string& scene_file) {
     return s;
 }
 
-struct MaterialTable {
-    std::map<std::string, int> index;  // by name
-};
-
 template <int dim>
 LoadedScene<dim> build(json scene, const std::string& file) {
     using Sim = Simulation<double, dim>;
@@ -170,9 +184,7 @@ LoadedScene<dim> build(json scene, const std::string& file) {
     domain.max = read_vec<dim>(dom, "max");
     if ((domain.max.array() <= domain.min.array()).any()) dom.fail("max", "every component must exceed min");
     const std::string boundary = dom.choice("boundary", {"sticky", "slip", "separate"}, "slip");
-    domain.boundary = boundary == "sticky" ? BoundaryMode::sticky
-                      : boundary == "slip" ? BoundaryMode::slip
-                                           : BoundaryMode::separate;
+    domain.boundary = boundary_mode(boundary);
     domain.friction = dom.positive_or("friction", 0.0, true);
     dom.finish();
     resolved["domain"]["boundary"] = boundary;
@@ -284,16 +296,7 @@ LoadedScene<dim> build(json scene, const std::string& file) {
         resolved["bodies"][bi]["seed"] = seed;
         resolved["bodies"][bi]["particles_per_cell"] = ppc;
         const Vec<double, dim> v0 = read_vec_or<dim>(b, "velocity", Vec<double, dim>::Zero());
-        AngularVec<double, dim> omega = AngularVec<double, dim>::Zero();
-        if (b.has("angular_velocity")) {
-            if constexpr (dim == 2) {
-                omega[0] = b.number("angular_velocity");
-            } else {
-                omega = read_vec<3>(b, "angular_velocity");
-            }
-        } else {
-            b.allow("angular_velocity");
-        }
+        const AngularVec<double, dim> omega = read_angular_velocity<dim>(b);
         const std::string initial = b.choice("initial_state", {"rest", "hydrostatic"}, "rest");
         b.finish();
         resolved["bodies"][bi]["name"] = name;
@@ -382,25 +385,12 @@ LoadedScene<dim> build(json scene, const std::string& file) {
             const std::string mode = c.choice("mode", {"sticky", "slip", "separate"}, "slip");
             const double friction = c.positive_or("friction", 0.0, true);
             const Vec<double, dim> v = read_vec_or<dim>(c, "velocity", Vec<double, dim>::Zero());
-            AngularVec<double, dim> omega = AngularVec<double, dim>::Zero();
-            if (c.has("angular_velocity")) {
-                if constexpr (dim == 2) {
-                    omega[0] = c.number("angular_velocity");
-                } else {
-                    omega = read_vec<3>(c, "angular_velocity");
-                }
-            } else {
-                c.allow("angular_velocity");
-            }
+            const AngularVec<double, dim> omega = read_angular_velocity<dim>(c);
             c.finish();
             resolved["colliders"][ci]["mode"] = mode;
             resolved["colliders"][ci]["velocity"] = std::vector<double>(v.data(), v.data() + dim);
             resolved["colliders"][ci]["friction"] = friction;
-            sim.add_collider(Collider<dim>(std::move(shape),
-                                           mode == "sticky" ? BoundaryMode::sticky
-                                           : mode == "slip" ? BoundaryMode::slip
-                                                            : BoundaryMode::separate,
-                                           friction, v, omega, dx));
+            sim.add_collider(Collider<dim>(std::move(shape), boundary_mode(mode), friction, v, omega, dx));
         }
     } else {
         root.allow("colliders");

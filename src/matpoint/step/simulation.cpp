@@ -16,7 +16,7 @@ namespace matpoint {
 template <class T, int dim>
 Simulation<T, dim>::Simulation(const Domain<T, dim>& domain, T dx, const Vec<T, dim>& gravity,
                                const SolverSettings& solver)
-    : m_domain(domain), m_dx(dx), m_solver(solver), m_grid(domain.min, dx) {
+    : m_dx(dx), m_solver(solver), m_grid(domain.min, dx) {
     m_plan.kernel = solver.kernel;
     m_plan.transfer = solver.transfer;
     m_plan.flip_ratio = T(solver.flip_ratio);
@@ -59,18 +59,11 @@ T Simulation<T, dim>::next_dt(T t_end) const {
 
 template <class T, int dim>
 void Simulation<T, dim>::advance_one_step(T dt) {
-    dispatch_kernel(m_plan.kernel, [&](auto kernel) {
-        using Kernel = decltype(kernel);
-        m_grid.rebuild(m_particles, kernel, m_plan.keep_old_velocity);              // sparse: only where matter is
-        compute_stress(m_particles, m_materials, m_grid, m_V0_tau);                 // (1) P2G
-        particles_to_grid<Kernel>(m_particles, m_V0_tau, m_plan, dt, m_grid);
-        apply_grid_forces(m_grid, m_plan, dt);                                      // (2) grid update
-        apply_boundary_conditions(m_grid, m_plan);
-        if (!m_colliders.empty()) apply_collider_conditions(m_grid, m_colliders, double(m_time + dt));
-        grid_to_particles<Kernel>(m_grid, m_plan, m_particles);                     // (3) G2P
-    });
+    transfer_to_grid(dt);                                                           // (1) P2G
+    update_grid(dt);                                                                // (2) grid update
+    transfer_to_particles();                                                        // (3) G2P
     const ParticleFailure f =                                                       // (4) particle update
-        update_particles(m_particles, m_materials, m_grid, m_domain, m_colliders, double(m_time), dt, m_max_speed);
+        update_particles(m_particles, m_materials, m_grid, m_plan.domain, m_colliders, double(m_time), dt, m_max_speed);
     m_time += dt;
     ++m_step;
     if (f.index >= 0) {
@@ -109,10 +102,17 @@ template <class T, int dim>
 void Simulation<T, dim>::transfer_to_grid(T dt) {
     dispatch_kernel(m_plan.kernel, [&](auto kernel) {
         using Kernel = decltype(kernel);
-        m_grid.rebuild(m_particles, kernel, m_plan.keep_old_velocity);
+        m_grid.rebuild(m_particles, kernel, m_plan.keep_old_velocity);  // sparse: only where matter is
         compute_stress(m_particles, m_materials, m_grid, m_V0_tau);
         particles_to_grid<Kernel>(m_particles, m_V0_tau, m_plan, dt, m_grid);
     });
+}
+
+template <class T, int dim>
+void Simulation<T, dim>::update_grid(T dt) {
+    apply_grid_forces(m_grid, m_plan, dt);
+    apply_boundary_conditions(m_grid, m_plan);
+    if (!m_colliders.empty()) apply_collider_conditions(m_grid, m_colliders, double(m_time + dt));
 }
 
 template <class T, int dim>

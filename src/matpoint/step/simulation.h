@@ -77,7 +77,7 @@ public:
     SparseGrid<T, dim>& grid() { return m_grid; }
     const StepPlan<T, dim>& plan() const { return m_plan; }
     const SolverSettings& solver() const { return m_solver; }
-    const Domain<T, dim>& domain() const { return m_domain; }
+    const Domain<T, dim>& domain() const { return m_plan.domain; }
     T dx() const { return m_dx; }
     T time() const { return m_time; }
     long step_index() const { return m_step; }
@@ -85,12 +85,15 @@ public:
     /// Recomputes max |v_p| (after particles were changed from outside the step).
     void refresh_max_speed();
 
-    /// Transfer stages on their own (tests): P2G only, and G2P from the current grid.
+    /// Stages on their own (also for tests): (1) P2G on a grid rebuilt around the particles,
+    /// (3) G2P from the current grid.
     void transfer_to_grid(T dt);
     void transfer_to_particles();
 
 private:
-    Domain<T, dim> m_domain;
+    /// (2) Grid update: velocities, gravity, walls, colliders.
+    void update_grid(T dt);
+
     T m_dx;
     SolverSettings m_solver;
     StepPlan<T, dim> m_plan;
