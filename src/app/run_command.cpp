@@ -9,6 +9,7 @@
 #include <iostream>
 #include <memory>
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <tbb/global_control.h>
@@ -31,6 +32,7 @@ constexpr const char* usage =
     "usage: matpoint COMMAND [options]   (matpoint COMMAND --help for each)\n"
     "  run SCENE.json [--out DIR] [--set /json/pointer=VALUE]... [--threads N] [--quiet]\n"
     "  validate SCENE.json [--set ...]   check everything without simulating\n"
+    "  bench SCENE.json [--steps N] [--threads N]   throughput and time per stage\n"
     "  info CACHE.h5                     frames, particles, attributes, time span of a cache\n"
     "  materials                         the material library: model, density, wave speed, stable dt\n"
     "  mesh icosphere|torus|capsule|box OUT.obj   write a generated mesh\n"
@@ -47,6 +49,10 @@ constexpr const char* validate_help =
     "usage: matpoint validate SCENE.json [--set /json/pointer=VALUE]...\n"
     "Reads and checks the scene as run would, samples the bodies, and prints particles per body,\n"
     "the memory estimate, each material's stable dt and the estimated number of steps. Exit 0 or 2.\n";
+constexpr const char* bench_help =
+    "usage: matpoint bench SCENE.json [--steps N] [--threads N] [--set /json/pointer=VALUE]...\n"
+    "Runs N steps (default 100) after 3 warm-up steps and prints particle-steps per second for the\n"
+    "whole step, ns per particle for each stage, grid blocks and peak memory per particle.\n";
 constexpr const char* info_help =
     "usage: matpoint info CACHE.h5\nPrints the frames, particle count, attributes and time span of a cache.\n";
 constexpr const char* materials_help =
@@ -159,6 +165,12 @@ int parse_run_options(const std::vector<std::string>& args, std::size_t first, R
             const long n = std::strtol(v.c_str(), &end, 10);
             if (!end || *end || n < 1 || n > 4096) throw InputError("--threads: expected a positive integer, got " + v);
             o.threads = int(n);
+        } else if (a == "--steps") {
+            const std::string& v = value("--steps");
+            char* end = nullptr;
+            const long n = std::strtol(v.c_str(), &end, 10);
+            if (!end || *end || n < 1) throw InputError("--steps: expected a positive integer, got " + v);
+            o.steps = int(n);
         } else if (a == "--quiet") {
             o.quiet = true;
         } else if (a == "--help" || a == "-h") {
@@ -225,6 +237,38 @@ int validate_scene(const RunOptions& o) {
                         format_number(dt).c_str(), format_number(std::ceil(s.info.end_time / dt)).c_str(),
                         format_number(s.info.end_time).c_str(),
                         int(std::ceil(s.info.end_time * s.info.frame_rate - 1e-9)));
+        },
+        scene);
+    return 0;
+}
+
+int bench_scene(const RunOptions& o) {
+    std::unique_ptr<tbb::global_control> threads;
+    if (o.threads > 0)
+        threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, o.threads);
+    AnyScene scene = load_scene(o.scene, o.overrides);
+    std::visit(
+        [&](auto& s) {
+            auto& sim = *s.sim;
+            const double far = 1e30;
+            for (int k = 0; k < 3; ++k) sim.advance_one_step(sim.next_dt(far));  // warm-up: caches, allocations
+            sim.reset_stage_times();
+            const auto t0 = std::chrono::steady_clock::now();
+            for (int k = 0; k < o.steps; ++k) sim.advance_one_step(sim.next_dt(far));
+            const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            const double n = double(sim.particles().size());
+            const StageTimes& t = sim.stage_times();
+            const double per = 1e9 / (n * o.steps);  // s -> ns per particle-step
+            struct rusage ru;
+            getrusage(RUSAGE_SELF, &ru);
+            std::printf("%s: %zu particles, %zu grid blocks, %d steps, %d threads\n", o.scene.c_str(),
+                        sim.particles().size(), sim.grid().block_count(), o.steps,
+                        int(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)));
+            std::printf("  %.3g particle-steps/s (%.1f ns per particle-step)\n", n * o.steps / wall, wall * per);
+            std::printf("  ns per particle: sort %.1f, stress %.1f, p2g %.1f, grid update %.1f, g2p %.1f, particle update %.1f\n",
+                        t.sort * per, t.stress * per, t.p2g * per, t.grid * per, t.g2p * per, t.particles * per);
+            std::printf("  peak memory %.1f MiB, %.0f bytes per particle (whole process)\n", double(ru.ru_maxrss) / 1024.0,
+                        double(ru.ru_maxrss) * 1024.0 / n);
         },
         scene);
     return 0;
@@ -313,6 +357,11 @@ int main_with_args(const std::vector<std::string>& args) {
             parse_run_options(args, 1, o);
             return validate_scene(o);
         }
+        if (args[0] == "bench") {
+            if (help) return show(bench_help);
+            parse_run_options(args, 1, o);
+            return bench_scene(o);
+        }
         if (args[0] == "info") {
             if (help) return show(info_help);
             if (args.size() != 2) throw InputError("info: expected one CACHE.h5");
@@ -327,7 +376,7 @@ int main_with_args(const std::vector<std::string>& args) {
             if (args.size() != 3) throw InputError("mesh: expected KIND OUT.obj");
             return write_mesh(args[1], args[2]);
         }
-        throw InputError("unknown command \"" + args[0] + "\" (known: run, validate, info, materials, mesh, help, version)");
+        throw InputError("unknown command \"" + args[0] + "\" (known: run, validate, bench, info, materials, mesh, help, version)");
     } catch (const InputError& e) {
         std::fprintf(stderr, "matpoint: error: %s\n", e.what());
         return 2;

@@ -13,11 +13,13 @@ struct RunOptions {
     int threads = 0;  ///< 0: all cores
     bool quiet = false;
     bool help = false;
+    int steps = 100;  ///< bench
 };
 
 int run_scene(const RunOptions& o);
 int validate_scene(const RunOptions& o);
 int cache_info(const std::string& path);
+int bench_scene(const RunOptions& o);
 int list_materials();
 int write_mesh(const std::string& kind, const std::string& path);
 /// Parses argv (after the program name) and runs the subcommand.

@@ -17,7 +17,6 @@ namespace matpoint {
 
 template <class Kernel, class T, int dim>
 void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& plan, ParticleSet<T, dim>& p) {
-    constexpr int S = Kernel::support;
     const T inv_dx = grid.inv_dx();
     const bool flip = plan.transfer == Transfer::flip;
     const T r = plan.flip_ratio;
@@ -31,18 +30,20 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& p
                 Vec<T, dim> v_pic = Vec<T, dim>::Zero();
                 Vec<T, dim> dv = Vec<T, dim>::Zero();
                 Mat<T, dim> C = Mat<T, dim>::Zero();
-                for_each_stencil_offset<S, dim>([&](const IVec<dim>& o) {
-                    const std::size_t n = grid.node_index(pb, s.base + o);
-                    const T w = s.weight(o);
-                    Vec<T, dim> g;
-                    if constexpr (Kernel::mls)
-                        g = (T(Kernel::inertia_inverse) * inv_dx * w) * s.offset(o);
-                    else
-                        g = s.weight_gradient(o) * inv_dx;
-                    v_pic += w * v[n];
-                    C += v[n] * g.transpose();
-                    if (flip) dv += w * (v[n] - v_old[n]);
+                // B = sum_i v_i g^T; for the MLS kernels g = w (x_i - x_p)/dx, scaled by D^-1 dx once below.
+                grid.for_each_stencil_node(pb, s, [&](std::size_t n, T w, const Vec<T, dim>& offset, const IVec<dim>& o) {
+                    const Vec<T, dim> vn = v[n];
+                    const Vec<T, dim> wv = w * vn;
+                    v_pic += wv;
+                    if constexpr (Kernel::mls) {
+                        for (int b = 0; b < dim; ++b) C.col(b) += wv * offset[b];
+                    } else {
+                        const Vec<T, dim> g = s.weight_gradient(o);
+                        for (int b = 0; b < dim; ++b) C.col(b) += vn * g[b];
+                    }
+                    if (flip) dv += w * (vn - v_old[n]);
                 });
+                C *= Kernel::mls ? T(Kernel::inertia_inverse) * inv_dx : inv_dx;
                 p.v[i] = flip ? Vec<T, dim>(r * (p.v[i] + dv) + (T(1) - r) * v_pic) : v_pic;
                 p.C[i] = C;
             }

@@ -15,7 +15,6 @@
 #include <vector>
 
 #include <tbb/parallel_for.h>
-#include <tbb/parallel_sort.h>
 
 #include "matpoint/core/types.h"
 #include "matpoint/grid/morton.h"
@@ -57,29 +56,47 @@ public:
     template <class Kernel>
     void rebuild(ParticleSet<T, dim>& p, Kernel, bool keep_old_velocity) {
         const std::size_t n = p.size();
-        m_sort.resize(n);
+        m_particle_keys.resize(n);
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const auto& r) {
-            for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                m_sort[i] = {morton_encode<dim>(particle_block(p.x[i], Kernel{})), std::uint32_t(i)};
-            }
+            for (std::size_t i = r.begin(); i != r.end(); ++i)
+                m_particle_keys[i] = morton_encode<dim>(particle_block(p.x[i], Kernel{}));
         });
-        // Keys are unique with the index as tie-break, so the order is independent of the sort's
-        // scheduling: deterministic.
-        tbb::parallel_sort(m_sort.begin(), m_sort.end());
-        bool sorted = true;
-        for (std::size_t i = 0; i < n && sorted; ++i) sorted = m_sort[i].second == i;
+        // Stable counting sort by block: the keys of the runs (few: the blocks of the last step and
+        // the ones particles moved into) are sorted and made unique, each particle finds its block
+        // by binary search, and a prefix sum places it. O(N) and deterministic; skipped entirely
+        // when no particle changed block.
+        const bool sorted = std::is_sorted(m_particle_keys.begin(), m_particle_keys.end());
+        m_run_keys.clear();
+        for (std::size_t i = 0; i < n; ++i)
+            if (i == 0 || m_particle_keys[i] != m_particle_keys[i - 1]) m_run_keys.push_back(m_particle_keys[i]);
         if (!sorted) {
+            std::sort(m_run_keys.begin(), m_run_keys.end());
+            m_run_keys.erase(std::unique(m_run_keys.begin(), m_run_keys.end()), m_run_keys.end());
+            m_slot.resize(n);
+            tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const auto& r) {
+                for (std::size_t i = r.begin(); i != r.end(); ++i)
+                    m_slot[i] = std::uint32_t(std::lower_bound(m_run_keys.begin(), m_run_keys.end(), m_particle_keys[i]) -
+                                              m_run_keys.begin());
+            });
+            m_count.assign(m_run_keys.size() + 1, 0);
+            for (std::size_t i = 0; i < n; ++i) ++m_count[m_slot[i] + 1];
+            for (std::size_t b = 1; b < m_count.size(); ++b) m_count[b] += m_count[b - 1];
             m_perm.resize(n);
-            for (std::size_t i = 0; i < n; ++i) m_perm[i] = m_sort[i].second;
-            p.permute(m_perm);
+            for (std::size_t i = 0; i < n; ++i) m_perm[m_count[m_slot[i]]++] = std::uint32_t(i);
+            p.permute(m_perm, m_permute_scratch);
         }
 
-        // Runs of equal keys are the particle blocks.
+        // The particle blocks: one per distinct key, in Morton order.
         m_particle_blocks.clear();
         m_particle_block_coords.clear();
         for (std::size_t i = 0; i < n;) {
             std::size_t j = i + 1;
-            while (j < n && m_sort[j].first == m_sort[i].first) ++j;
+            const std::uint64_t key = sorted ? m_particle_keys[i] : m_run_keys[m_particle_blocks.size()];
+            if (sorted) {
+                while (j < n && m_particle_keys[j] == key) ++j;
+            } else {
+                j = i + (m_count[m_particle_blocks.size()] - std::uint32_t(i));  // counts were turned into ends
+            }
             m_particle_blocks.push_back({std::uint32_t(i), std::uint32_t(j), -1});
             m_particle_block_coords.push_back(particle_block(p.x[i], Kernel{}));
             i = j;
@@ -159,6 +176,47 @@ public:
         return std::size_t(neighbour(pb, k)) * nodes_per_block + std::size_t(local);
     }
 
+    /// Visits the Kernel::support^dim nodes of stencil s of a particle in particle block pb:
+    /// f(node storage index, w_ip, (x_i - x_p) / dx, stencil offset o). Per-axis block bits, local
+    /// offsets and weights are computed once per particle; the innermost loop runs along x, the
+    /// contiguous axis of a block.
+    template <class Kernel, class F>
+    void for_each_stencil_node(std::size_t pb, const Stencil<Kernel, T, dim>& s, F&& f) const {
+        constexpr int S = Kernel::support;
+        const IVec<dim>& b = m_particle_block_coords[pb];
+        const std::int32_t* nb = &m_neighbour_table[pb * neighbours];
+        int bit[dim][S], loc[dim][S];
+        T d[dim][S];
+        for (int a = 0, stride = 1; a < dim; ++a, stride *= block_width) {
+            for (int i = 0; i < S; ++i) {
+                int l = s.base[a] + i - (b[a] << block_shift);
+                const int up = l >= block_width;
+                l -= up * block_width;
+                bit[a][i] = up << a;
+                loc[a][i] = l * stride;
+                d[a][i] = T(i) - s.frac[a];
+            }
+        }
+        if constexpr (dim == 2) {
+            for (int j = 0; j < S; ++j)
+                for (int i = 0; i < S; ++i) {
+                    const std::size_t n = std::size_t(nb[bit[0][i] | bit[1][j]]) * nodes_per_block +
+                                          std::size_t(loc[0][i] + loc[1][j]);
+                    f(n, s.w[0][i] * s.w[1][j], Vec<T, 2>(d[0][i], d[1][j]), IVec<2>(i, j));
+                }
+        } else {
+            for (int k = 0; k < S; ++k)
+                for (int j = 0; j < S; ++j) {
+                    const T wjk = s.w[1][j] * s.w[2][k];
+                    for (int i = 0; i < S; ++i) {
+                        const std::size_t n = std::size_t(nb[bit[0][i] | bit[1][j] | bit[2][k]]) * nodes_per_block +
+                                              std::size_t(loc[0][i] + loc[1][j] + loc[2][k]);
+                        f(n, s.w[0][i] * wjk, Vec<T, 3>(d[0][i], d[1][j], d[2][k]), IVec<3>(i, j, k));
+                    }
+                }
+        }
+    }
+
     /// Global node coordinates of storage index i.
     IVec<dim> node_coords(std::size_t i) const {
         const std::size_t b = i / nodes_per_block;
@@ -193,8 +251,10 @@ private:
     Vec<T, dim> m_origin = Vec<T, dim>::Zero();
     T m_dx = T(1), m_inv_dx = T(1);
 
-    std::vector<std::pair<std::uint64_t, std::uint32_t>> m_sort;
-    std::vector<std::uint32_t> m_perm;
+    std::vector<std::uint64_t> m_particle_keys;  ///< Morton key of each particle's block
+    std::vector<std::uint64_t> m_run_keys;
+    std::vector<std::uint32_t> m_slot, m_count, m_perm;
+    std::vector<PermuteChunk> m_permute_scratch;
     std::vector<ParticleBlock> m_particle_blocks;
     std::vector<IVec<dim>> m_particle_block_coords;
     std::vector<std::int32_t> m_neighbour_table;

@@ -56,7 +56,6 @@ void compute_stress(const ParticleSet<T, dim>& p, const std::vector<Material<T, 
 template <class Kernel, class T, int dim>
 void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Mat<T, dim>>& V0_tau,
                        const StepPlan<T, dim>& plan, T dt, SparseGrid<T, dim>& grid) {
-    constexpr int S = Kernel::support;
     const T dx = grid.dx();
     const T inv_dx = grid.inv_dx();
     const bool apic = plan.transfer == Transfer::apic;
@@ -75,10 +74,8 @@ void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Mat<T, di
             // Affine part acting on (x_i - x_p) [m]: APIC m C, plus the MLS force term.
             Mat<T, dim> Q = apic ? Mat<T, dim>(mp * p.C[i]) : Mat<T, dim>::Zero();
             if constexpr (Kernel::mls) Q += T(Kernel::inertia_inverse) * inv_dx * inv_dx * stress;
-            for_each_stencil_offset<S, dim>([&](const IVec<dim>& o) {
-                const std::size_t n = grid.node_index(pb, s.base + o);
-                const T w = s.weight(o);
-                const Vec<T, dim> d = s.offset(o) * dx;
+            grid.for_each_stencil_node(pb, s, [&](std::size_t n, T w, const Vec<T, dim>& offset, const IVec<dim>& o) {
+                const Vec<T, dim> d = offset * dx;
                 Vec<T, dim> dmv = w * (mvp + Q * d);
                 if constexpr (!Kernel::mls) dmv += stress * (s.weight_gradient(o) * inv_dx);
                 mass[n] += w * mp;

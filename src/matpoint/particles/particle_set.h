@@ -1,6 +1,9 @@
 #pragma once
 /// Struct-of-arrays particle set.
 #include <cstdint>
+#include <cstring>
+
+#include <tbb/parallel_for.h>
 #include <numeric>
 #include <vector>
 
@@ -14,6 +17,11 @@ namespace matpoint {
 /// into its bodies, id: stable 64-bit identifier that survives every reordering.
 ///
 /// Fluid models read only J; their F stays at the identity (see Material::uses_F).
+/// Storage unit of the reusable reordering buffer (aligned for every particle attribute).
+struct alignas(16) PermuteChunk {
+    unsigned char bytes[16];
+};
+
 template <class T, int dim>
 struct ParticleSet {
     std::vector<Vec<T, dim>> x;
@@ -43,26 +51,39 @@ struct ParticleSet {
         id.push_back(static_cast<std::int64_t>(id.size()));
     }
 
-    /// Reorder every attribute so that new position k holds old particle perm[k].
+    /// Reorder every attribute so that new position k holds old particle perm[k]. scratch is a
+    /// reusable buffer (grown once, never freed here): no allocation per step.
+    void permute(const std::vector<std::uint32_t>& perm, std::vector<PermuteChunk>& scratch) {
+        apply(x, perm, scratch);
+        apply(v, perm, scratch);
+        apply(m, perm, scratch);
+        apply(V0, perm, scratch);
+        apply(F, perm, scratch);
+        apply(J, perm, scratch);
+        apply(C, perm, scratch);
+        apply(material, perm, scratch);
+        apply(body, perm, scratch);
+        apply(id, perm, scratch);
+    }
     void permute(const std::vector<std::uint32_t>& perm) {
-        apply(x, perm);
-        apply(v, perm);
-        apply(m, perm);
-        apply(V0, perm);
-        apply(F, perm);
-        apply(J, perm);
-        apply(C, perm);
-        apply(material, perm);
-        apply(body, perm);
-        apply(id, perm);
+        std::vector<PermuteChunk> scratch;
+        permute(perm, scratch);
     }
 
 private:
     template <class A>
-    static void apply(std::vector<A>& a, const std::vector<std::uint32_t>& perm) {
-        std::vector<A> out(a.size());
-        for (std::size_t k = 0; k < perm.size(); ++k) out[k] = a[perm[k]];
-        a.swap(out);
+    static void apply(std::vector<A>& a, const std::vector<std::uint32_t>& perm, std::vector<PermuteChunk>& scratch) {
+        // Eigen's fixed-size types hold their coefficients inline: copying bytes copies them.
+        static_assert(alignof(A) <= alignof(PermuteChunk));
+        const std::size_t n = perm.size();
+        const std::size_t words = (n * sizeof(A) + sizeof(PermuteChunk) - 1) / sizeof(PermuteChunk);
+        if (scratch.size() < words) scratch.resize(words);
+        A* out = reinterpret_cast<A*>(scratch.data());
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
+            for (std::size_t k = r.begin(); k != r.end(); ++k)
+                std::memcpy(static_cast<void*>(out + k), static_cast<const void*>(&a[perm[k]]), sizeof(A));
+        });
+        std::memcpy(static_cast<void*>(a.data()), out, n * sizeof(A));
     }
 };
 

@@ -1,6 +1,7 @@
 #include "matpoint/step/simulation.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 
@@ -12,6 +13,16 @@
 #include "matpoint/particle_update/update_particles.h"
 
 namespace matpoint {
+
+namespace {
+/// Adds the seconds since construction to `into` on destruction.
+struct StageTimer {
+    double& into;
+    std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
+    explicit StageTimer(double& s) : into(s) {}
+    ~StageTimer() { into += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); }
+};
+}  // namespace
 
 template <class T, int dim>
 Simulation<T, dim>::Simulation(const Domain<T, dim>& domain, T dx, const Vec<T, dim>& gravity,
@@ -62,8 +73,11 @@ void Simulation<T, dim>::advance_one_step(T dt) {
     transfer_to_grid(dt);                                                           // (1) P2G
     update_grid(dt);                                                                // (2) grid update
     transfer_to_particles();                                                        // (3) G2P
-    const ParticleFailure f =                                                       // (4) particle update
-        update_particles(m_particles, m_materials, m_grid, m_plan.domain, m_colliders, double(m_time), dt, m_max_speed);
+    ParticleFailure f;                                                              // (4) particle update
+    {
+        StageTimer timer(m_times.particles);
+        f = update_particles(m_particles, m_materials, m_grid, m_plan.domain, m_colliders, double(m_time), dt, m_max_speed);
+    }
     m_time += dt;
     ++m_step;
     if (f.index >= 0) {
@@ -102,14 +116,22 @@ template <class T, int dim>
 void Simulation<T, dim>::transfer_to_grid(T dt) {
     dispatch_kernel(m_plan.kernel, [&](auto kernel) {
         using Kernel = decltype(kernel);
-        m_grid.rebuild(m_particles, kernel, m_plan.keep_old_velocity);  // sparse: only where matter is
-        compute_stress(m_particles, m_materials, m_grid, m_V0_tau);
+        {
+            StageTimer timer(m_times.sort);
+            m_grid.rebuild(m_particles, kernel, m_plan.keep_old_velocity);  // sparse: only where matter is
+        }
+        {
+            StageTimer timer(m_times.stress);
+            compute_stress(m_particles, m_materials, m_grid, m_V0_tau);
+        }
+        StageTimer timer(m_times.p2g);
         particles_to_grid<Kernel>(m_particles, m_V0_tau, m_plan, dt, m_grid);
     });
 }
 
 template <class T, int dim>
 void Simulation<T, dim>::update_grid(T dt) {
+    StageTimer timer(m_times.grid);
     apply_grid_forces(m_grid, m_plan, dt);
     apply_boundary_conditions(m_grid, m_plan);
     if (!m_colliders.empty()) apply_collider_conditions(m_grid, m_colliders, double(m_time + dt));
@@ -117,6 +139,7 @@ void Simulation<T, dim>::update_grid(T dt) {
 
 template <class T, int dim>
 void Simulation<T, dim>::transfer_to_particles() {
+    StageTimer timer(m_times.g2p);
     dispatch_kernel(m_plan.kernel, [&](auto kernel) {
         grid_to_particles<decltype(kernel)>(m_grid, m_plan, m_particles);
     });

@@ -24,6 +24,17 @@ struct StepSummary {
     double dt_min = 0, dt_max = 0;
 };
 
+/// Seconds spent per stage since construction (or reset), summed over steps.
+struct StageTimes {
+    double sort = 0;    ///< grid rebuild: particle keys, sort, block activation
+    double stress = 0;  ///< V0 tau per particle
+    double p2g = 0;
+    double grid = 0;    ///< grid update
+    double g2p = 0;
+    double particles = 0;  ///< particle update
+    double total() const { return sort + stress + p2g + grid + g2p + particles; }
+};
+
 /// Particle totals: mass [kg], momentum [kg m/s], kinetic energy [J], angular momentum about the
 /// origin [kg m^2/s], including APIC's particle spin m_p D axial(C_p) [Jiang et al. 2015, sec. 5.3].
 template <class T, int dim>
@@ -82,6 +93,8 @@ public:
     T time() const { return m_time; }
     long step_index() const { return m_step; }
     Totals<T, dim> totals() const;
+    const StageTimes& stage_times() const { return m_times; }
+    void reset_stage_times() { m_times = StageTimes{}; }
     /// Recomputes max |v_p| (after particles were changed from outside the step).
     void refresh_max_speed();
 
@@ -103,6 +116,7 @@ private:
     std::vector<Collider<dim>> m_colliders;
     SparseGrid<T, dim> m_grid;
     std::vector<Mat<T, dim>> m_V0_tau;  ///< scratch: V0 tau per particle
+    StageTimes m_times;
     T m_time = T(0);
     long m_step = 0;
     T m_max_speed = T(0);
