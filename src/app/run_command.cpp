@@ -265,8 +265,8 @@ int bench_scene(const RunOptions& o) {
                         sim.particles().size(), sim.grid().block_count(), o.steps,
                         int(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)));
             std::printf("  %.3g particle-steps/s (%.1f ns per particle-step)\n", n * o.steps / wall, wall * per);
-            std::printf("  ns per particle: sort %.1f, stress %.1f, p2g %.1f, grid update %.1f, g2p %.1f, particle update %.1f\n",
-                        t.sort * per, t.stress * per, t.p2g * per, t.grid * per, t.g2p * per, t.particles * per);
+            std::printf("  ns per particle: sort %.1f, p2g (with stress) %.1f, grid update %.1f, g2p %.1f, particle update %.1f\n",
+                        t.sort * per, t.p2g * per, t.grid * per, t.g2p * per, t.particles * per);
             std::printf("  peak memory %.1f MiB, %.0f bytes per particle (whole process)\n", double(ru.ru_maxrss) / 1024.0,
                         double(ru.ru_maxrss) * 1024.0 / n);
         },

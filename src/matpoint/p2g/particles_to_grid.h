@@ -36,25 +36,8 @@ void for_each_material_run(const ParticleSet<T, dim>& p, const std::vector<Mater
     }
 }
 
-/// Kirchhoff stress times reference volume, V0_p tau_p [N m], for every particle.
-template <class T, int dim>
-void compute_stress(const ParticleSet<T, dim>& p, const std::vector<Material<T, dim>>& materials,
-                    const SparseGrid<T, dim>& grid, std::vector<Mat<T, dim>>& V0_tau) {
-    V0_tau.resize(p.size());
-    const auto& blocks = grid.particle_blocks();
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks.size()), [&](const auto& r) {
-        for (std::size_t b = r.begin(); b != r.end(); ++b) {
-            for_each_material_run(p, materials, blocks[b].begin, blocks[b].end,
-                                  [&](const auto& model, std::uint32_t i0, std::uint32_t i1) {
-                                      for (std::uint32_t i = i0; i < i1; ++i)
-                                          V0_tau[i] = p.V0[i] * model.kirchhoff(p.F[i], p.J[i], p.C[i]);
-                                  });
-        }
-    });
-}
-
 template <class Kernel, class T, int dim>
-void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Mat<T, dim>>& V0_tau,
+void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<T, dim>>& materials,
                        const StepPlan<T, dim>& plan, T dt, SparseGrid<T, dim>& grid) {
     const T dx = grid.dx();
     const T inv_dx = grid.inv_dx();
@@ -66,23 +49,28 @@ void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Mat<T, di
     const auto& blocks = grid.particle_blocks();
 
     auto scatter_block = [&](std::size_t pb) {
-        for (std::uint32_t i = blocks[pb].begin; i < blocks[pb].end; ++i) {
-            const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
-            const T mp = p.m[i];
-            const Vec<T, dim> mvp = mp * p.v[i];
-            const Mat<T, dim> stress = -dt * V0_tau[i];  // -dt V0 tau [N m s]
-            // Affine part acting on (x_i - x_p) [m]: APIC m C, plus the MLS force term.
-            Mat<T, dim> Q = apic ? Mat<T, dim>(mp * p.C[i]) : Mat<T, dim>::Zero();
-            if constexpr (Kernel::mls) Q += T(Kernel::inertia_inverse) * inv_dx * inv_dx * stress;
-            grid.for_each_stencil_node(pb, s, [&](std::size_t n, T w, const Vec<T, dim>& offset, const IVec<dim>& o) {
-                const Vec<T, dim> d = offset * dx;
-                Vec<T, dim> dmv = w * (mvp + Q * d);
-                if constexpr (!Kernel::mls) dmv += stress * (s.weight_gradient(o) * inv_dx);
-                mass[n] += w * mp;
-                mv[n] += dmv;
-                if (keep_old) mv_old[n] += w * mvp;
-            });
-        }
+        for_each_material_run(p, materials, blocks[pb].begin, blocks[pb].end,
+                              [&](const auto& model, std::uint32_t i0, std::uint32_t i1) {
+            for (std::uint32_t i = i0; i < i1; ++i) {
+                const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
+                const T mp = p.m[i];
+                const Vec<T, dim> mvp = mp * p.v[i];
+                // -dt V0 tau [N m s], the stress computed here, once per particle, never stored.
+                const Mat<T, dim> stress = (-dt * p.V0[i]) * model.kirchhoff(p.F[i], p.J[i], p.C[i]);
+                // Affine part acting on (x_i - x_p) / dx: (APIC m C + the MLS force term) dx.
+                Mat<T, dim> Q = apic ? Mat<T, dim>((mp * dx) * p.C[i]) : Mat<T, dim>::Zero();
+                if constexpr (Kernel::mls) Q += (T(Kernel::inertia_inverse) * inv_dx) * stress;
+                grid.for_each_stencil_node(pb, s, [&](std::size_t n, T w, const Vec<T, dim>& offset, const IVec<dim>& o) {
+                    Vec<T, dim> dmv = mvp;
+                    for (int b = 0; b < dim; ++b) dmv += Q.col(b) * offset[b];
+                    dmv *= w;
+                    if constexpr (!Kernel::mls) dmv += stress * (s.weight_gradient(o) * inv_dx);
+                    mass[n] += w * mp;
+                    mv[n] += dmv;
+                    if (keep_old) mv_old[n] += w * mvp;
+                });
+            }
+        });
     };
 
     for (int c = 0; c < SparseGrid<T, dim>::neighbours; ++c) {

@@ -120,12 +120,8 @@ void Simulation<T, dim>::transfer_to_grid(T dt) {
             StageTimer timer(m_times.sort);
             m_grid.rebuild(m_particles, kernel, m_plan.keep_old_velocity);  // sparse: only where matter is
         }
-        {
-            StageTimer timer(m_times.stress);
-            compute_stress(m_particles, m_materials, m_grid, m_V0_tau);
-        }
         StageTimer timer(m_times.p2g);
-        particles_to_grid<Kernel>(m_particles, m_V0_tau, m_plan, dt, m_grid);
+        particles_to_grid<Kernel>(m_particles, m_materials, m_plan, dt, m_grid);
     });
 }
 

@@ -27,12 +27,11 @@ struct StepSummary {
 /// Seconds spent per stage since construction (or reset), summed over steps.
 struct StageTimes {
     double sort = 0;    ///< grid rebuild: particle keys, sort, block activation
-    double stress = 0;  ///< V0 tau per particle
-    double p2g = 0;
+    double p2g = 0;     ///< including the stress of each particle
     double grid = 0;    ///< grid update
     double g2p = 0;
     double particles = 0;  ///< particle update
-    double total() const { return sort + stress + p2g + grid + g2p + particles; }
+    double total() const { return sort + p2g + grid + g2p + particles; }
 };
 
 /// Particle totals: mass [kg], momentum [kg m/s], kinetic energy [J], angular momentum about the
@@ -45,12 +44,12 @@ struct Totals {
     AngularVec<double, dim> angular_momentum = AngularVec<double, dim>::Zero();
 };
 
-/// Bytes held per particle: the particle arrays plus the per-step scratch (stress, sort keys).
+/// Bytes held per particle: the particle arrays plus the per-step scratch.
 template <class T, int dim>
 constexpr std::size_t particle_bytes_per_particle() {
+    // attributes, then the sort (key, slot, permutation) and the reordering buffer (largest attribute)
     return 2 * sizeof(Vec<T, dim>) + 3 * sizeof(T) + 2 * sizeof(Mat<T, dim>) + 2 * sizeof(std::int32_t) +
-           sizeof(std::int64_t) + sizeof(Mat<T, dim>) + sizeof(std::pair<std::uint64_t, std::uint32_t>) +
-           sizeof(std::uint32_t);
+           sizeof(std::int64_t) + sizeof(std::uint64_t) + 2 * sizeof(std::uint32_t) + sizeof(Mat<T, dim>);
 }
 /// Bytes per active grid node: mass, velocity, old velocity.
 template <class T, int dim>
@@ -115,7 +114,6 @@ private:
     std::vector<BodyInfo> m_bodies;
     std::vector<Collider<dim>> m_colliders;
     SparseGrid<T, dim> m_grid;
-    std::vector<Mat<T, dim>> m_V0_tau;  ///< scratch: V0 tau per particle
     StageTimes m_times;
     T m_time = T(0);
     long m_step = 0;
