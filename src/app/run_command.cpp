@@ -226,12 +226,13 @@ int validate_scene(const RunOptions& o) {
                             format_number(m.wave_speed()).c_str());
             // One P2G builds the real grid: its size, not a guess.
             sim.transfer_to_grid(0.0);
-            const double particle_bytes = double(p.size()) * double(particle_bytes_per_particle<double, dim>());
+            const double particle_bytes = double(p.size()) * double(particle_bytes_per_particle<double, dim>(sim.stores_F()));
             const double grid_bytes = double(sim.grid().node_count()) * double(grid_bytes_per_node<double, dim>());
             const double dt = sim.next_dt(s.info.end_time);
-            std::printf("  memory about %s MiB (particles %s MiB, grid %zu blocks %s MiB)\n",
+            std::printf("  memory about %s MiB (particles %s MiB = %zu bytes each, grid %zu blocks %s MiB)\n",
                         format_number((particle_bytes + grid_bytes) / 1048576.0).c_str(),
-                        format_number(particle_bytes / 1048576.0).c_str(), sim.grid().block_count(),
+                        format_number(particle_bytes / 1048576.0).c_str(),
+                        particle_bytes_per_particle<double, dim>(sim.stores_F()), sim.grid().block_count(),
                         format_number(grid_bytes / 1048576.0).c_str());
             std::printf("  first dt %s s: about %s steps to t = %s s (more if the flow speeds up), %d frames\n",
                         format_number(dt).c_str(), format_number(std::ceil(s.info.end_time / dt)).c_str(),
@@ -250,6 +251,7 @@ int bench_scene(const RunOptions& o) {
     std::visit(
         [&](auto& s) {
             auto& sim = *s.sim;
+            constexpr int dim = std::decay_t<decltype(sim)>::dimension;
             const double far = 1e30;
             for (int k = 0; k < 3; ++k) sim.advance_one_step(sim.next_dt(far));  // warm-up: caches, allocations
             sim.reset_stage_times();
@@ -267,8 +269,17 @@ int bench_scene(const RunOptions& o) {
             std::printf("  %.3g particle-steps/s (%.1f ns per particle-step)\n", n * o.steps / wall, wall * per);
             std::printf("  ns per particle: sort %.1f, p2g (with stress) %.1f, grid update %.1f, g2p %.1f, particle update %.1f\n",
                         t.sort * per, t.p2g * per, t.grid * per, t.g2p * per, t.particles * per);
-            std::printf("  peak memory %.1f MiB, %.0f bytes per particle (whole process)\n", double(ru.ru_maxrss) / 1024.0,
-                        double(ru.ru_maxrss) * 1024.0 / n);
+            long pages = 0, resident = 0;
+            if (FILE* f = std::fopen("/proc/self/statm", "r")) {
+                if (std::fscanf(f, "%ld %ld", &pages, &resident) != 2) resident = 0;
+                std::fclose(f);
+            }
+            const double rss = double(resident) * double(sysconf(_SC_PAGE_SIZE));
+            std::printf("  memory: particles %zu bytes each, grid %.0f bytes per particle (%zu nodes); process resident "
+                        "%.1f MiB (%.0f bytes per particle), peak %.1f MiB\n",
+                        particle_bytes_per_particle<double, dim>(sim.stores_F()),
+                        double(sim.grid().node_count() * grid_bytes_per_node<double, dim>()) / n, sim.grid().node_count(),
+                        rss / 1048576.0, rss / n, double(ru.ru_maxrss) / 1024.0);
         },
         scene);
     return 0;

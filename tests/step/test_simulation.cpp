@@ -142,7 +142,7 @@ TEST_CASE("neo-Hookean inversion stops the run with step, time, particle, body a
     }
 }
 
-TEST_CASE("determinism: bitwise identical particles for 1 and 2 threads", "[step][2d][3d]") {
+TEST_CASE("determinism: bitwise identical particles for 1, 2 and 8 threads and between runs", "[step][2d][3d]") {
     auto run = [](auto dim_tag, int threads) {
         constexpr int dim = decltype(dim_tag)::value;
         tbb::global_control c(tbb::global_control::max_allowed_parallelism, threads);
@@ -165,8 +165,13 @@ TEST_CASE("determinism: bitwise identical particles for 1 and 2 threads", "[step
             for (int a = 0; a < dim; ++a) out.push_back(p.x[i][a]), out.push_back(p.v[i][a]);
         return out;
     };
-    CHECK(run(std::integral_constant<int, 2>{}, 1) == run(std::integral_constant<int, 2>{}, 2));
-    CHECK(run(std::integral_constant<int, 3>{}, 1) == run(std::integral_constant<int, 3>{}, 2));
+    const auto r2 = run(std::integral_constant<int, 2>{}, 1), r3 = run(std::integral_constant<int, 3>{}, 1);
+    for (int threads : {2, 8}) {
+        INFO(threads << " threads");
+        CHECK(run(std::integral_constant<int, 2>{}, threads) == r2);
+        CHECK(run(std::integral_constant<int, 3>{}, threads) == r3);
+    }
+    CHECK(run(std::integral_constant<int, 3>{}, 2) == r3);  // and run to run
 }
 
 namespace {
@@ -307,4 +312,20 @@ TEST_CASE("wall modes: sticky stops, slip slides without friction", "[step][grid
     INFO("slip " << slip << " sticky " << sticky);
     CHECK(slip == Approx(1.0).epsilon(0.01));
     CHECK(std::abs(sticky) < 0.3);  // the bottom layer is held: the block stops, rocking elastically
+}
+
+TEST_CASE("fluid particles keep J only: F is dropped when no material uses it", "[step][particles][3d]") {
+    Simulation<double, 3> sim = make_sim<3>(0.05, Vec<double, 3>(0, -9.81, 0));
+    const int water = sim.add_material(
+        test::material_from<3>(R"({"model": "volumetric_fluid", "density": 1000, "bulk_modulus": 1e5})"));
+    test::add_body<3>(sim, "water", water, test::box<3>(Vec<double, 3>::Zero(), Vec<double, 3>::Constant(0.4)), 8,
+                      Vec<double, 3>::Zero());
+    const double m0 = sim.totals().mass;
+    sim.advance_to(0.05);
+    CHECK(sim.particles().F.empty());
+    CHECK(!sim.stores_F());
+    CHECK(sim.totals().mass == m0);
+    // 3D double: x, v (24 each), m, V0, J (8 each), C (72), material, body (4 each), id (8), sort (13).
+    CHECK(particle_bytes_per_particle<double, 3>(false) == 173);
+    CHECK(particle_bytes_per_particle<double, 3>(true) == 245);
 }

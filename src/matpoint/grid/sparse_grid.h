@@ -72,18 +72,18 @@ public:
         if (!sorted) {
             std::sort(m_run_keys.begin(), m_run_keys.end());
             m_run_keys.erase(std::unique(m_run_keys.begin(), m_run_keys.end()), m_run_keys.end());
-            m_slot.resize(n);
+            // The particle keys become their block slots (so no second array is needed).
             tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const auto& r) {
                 for (std::size_t i = r.begin(); i != r.end(); ++i)
-                    m_slot[i] = std::uint32_t(std::lower_bound(m_run_keys.begin(), m_run_keys.end(), m_particle_keys[i]) -
-                                              m_run_keys.begin());
+                    m_particle_keys[i] = std::uint64_t(
+                        std::lower_bound(m_run_keys.begin(), m_run_keys.end(), m_particle_keys[i]) - m_run_keys.begin());
             });
             m_count.assign(m_run_keys.size() + 1, 0);
-            for (std::size_t i = 0; i < n; ++i) ++m_count[m_slot[i] + 1];
+            for (std::size_t i = 0; i < n; ++i) ++m_count[m_particle_keys[i] + 1];
             for (std::size_t b = 1; b < m_count.size(); ++b) m_count[b] += m_count[b - 1];
             m_perm.resize(n);
-            for (std::size_t i = 0; i < n; ++i) m_perm[m_count[m_slot[i]]++] = std::uint32_t(i);
-            p.permute(m_perm, m_permute_scratch);
+            for (std::size_t i = 0; i < n; ++i) m_perm[m_count[m_particle_keys[i]]++] = std::uint32_t(i);
+            p.permute(m_perm, m_visited);
         }
 
         // The particle blocks: one per distinct key, in Morton order.
@@ -253,8 +253,8 @@ private:
 
     std::vector<std::uint64_t> m_particle_keys;  ///< Morton key of each particle's block
     std::vector<std::uint64_t> m_run_keys;
-    std::vector<std::uint32_t> m_slot, m_count, m_perm;
-    std::vector<PermuteChunk> m_permute_scratch;
+    std::vector<std::uint32_t> m_count, m_perm;
+    std::vector<std::uint8_t> m_visited;
     std::vector<ParticleBlock> m_particle_blocks;
     std::vector<IVec<dim>> m_particle_block_coords;
     std::vector<std::int32_t> m_neighbour_table;

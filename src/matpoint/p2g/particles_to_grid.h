@@ -56,7 +56,11 @@ void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<
                 const T mp = p.m[i];
                 const Vec<T, dim> mvp = mp * p.v[i];
                 // -dt V0 tau [N m s], the stress computed here, once per particle, never stored.
-                const Mat<T, dim> stress = (-dt * p.V0[i]) * model.kirchhoff(p.F[i], p.J[i], p.C[i]);
+                Mat<T, dim> stress;
+                if constexpr (std::decay_t<decltype(model)>::uses_F)
+                    stress = (-dt * p.V0[i]) * model.kirchhoff(p.F[i], p.J[i], p.C[i]);
+                else  // fluids: J only (F may not be stored at all)
+                    stress = (-dt * p.V0[i]) * model.kirchhoff(Mat<T, dim>::Identity(), p.J[i], p.C[i]);
                 // Affine part acting on (x_i - x_p) / dx: (APIC m C + the MLS force term) dx.
                 Mat<T, dim> Q = apic ? Mat<T, dim>((mp * dx) * p.C[i]) : Mat<T, dim>::Zero();
                 if constexpr (Kernel::mls) Q += (T(Kernel::inertia_inverse) * inv_dx) * stress;

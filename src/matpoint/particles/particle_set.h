@@ -1,9 +1,7 @@
 #pragma once
 /// Struct-of-arrays particle set.
 #include <cstdint>
-#include <cstring>
 
-#include <tbb/parallel_for.h>
 #include <numeric>
 #include <vector>
 
@@ -16,12 +14,8 @@ namespace matpoint {
 /// velocity gradient used to update F), material: index into the simulation's materials, body: index
 /// into its bodies, id: stable 64-bit identifier that survives every reordering.
 ///
-/// Fluid models read only J; their F stays at the identity (see Material::uses_F).
-/// Storage unit of the reusable reordering buffer (aligned for every particle attribute).
-struct alignas(16) PermuteChunk {
-    unsigned char bytes[16];
-};
-
+/// Fluid models read only J (see Material::uses_F): when no material of the simulation uses F,
+/// the F array is dropped (empty) before the first step.
 template <class T, int dim>
 struct ParticleSet {
     std::vector<Vec<T, dim>> x;
@@ -37,6 +31,11 @@ struct ParticleSet {
 
     std::size_t size() const { return x.size(); }
 
+    void reserve(std::size_t n) {
+        x.reserve(n), v.reserve(n), m.reserve(n), V0.reserve(n), F.reserve(n), J.reserve(n), C.reserve(n);
+        material.reserve(n), body.reserve(n), id.reserve(n);
+    }
+
     void push_back(const Vec<T, dim>& xp, const Vec<T, dim>& vp, T mp, T V0p, T Jp, std::int32_t mat,
                    std::int32_t bod) {
         x.push_back(xp);
@@ -51,39 +50,52 @@ struct ParticleSet {
         id.push_back(static_cast<std::int64_t>(id.size()));
     }
 
-    /// Reorder every attribute so that new position k holds old particle perm[k]. scratch is a
-    /// reusable buffer (grown once, never freed here): no allocation per step.
-    void permute(const std::vector<std::uint32_t>& perm, std::vector<PermuteChunk>& scratch) {
-        apply(x, perm, scratch);
-        apply(v, perm, scratch);
-        apply(m, perm, scratch);
-        apply(V0, perm, scratch);
-        apply(F, perm, scratch);
-        apply(J, perm, scratch);
-        apply(C, perm, scratch);
-        apply(material, perm, scratch);
-        apply(body, perm, scratch);
-        apply(id, perm, scratch);
+    /// Reorder every attribute so that new position k holds old particle perm[k], in place: each
+    /// cycle of the permutation is followed once, moving one particle's attributes at a time, so
+    /// that the only extra memory is one byte per particle (visited flags, reused across calls).
+    void permute(const std::vector<std::uint32_t>& perm, std::vector<std::uint8_t>& visited) {
+        const std::size_t n = perm.size();
+        visited.assign(n, 0);
+        const bool with_F = !F.empty();
+        for (std::size_t start = 0; start < n; ++start) {
+            if (visited[start] || perm[start] == start) continue;
+            const Particle saved = get(start, with_F);
+            std::size_t k = start;
+            while (true) {
+                visited[k] = 1;
+                const std::size_t from = perm[k];
+                if (from == start) break;
+                move(from, k, with_F);
+                k = from;
+            }
+            set(k, saved, with_F);
+        }
     }
     void permute(const std::vector<std::uint32_t>& perm) {
-        std::vector<PermuteChunk> scratch;
-        permute(perm, scratch);
+        std::vector<std::uint8_t> visited;
+        permute(perm, visited);
     }
 
 private:
-    template <class A>
-    static void apply(std::vector<A>& a, const std::vector<std::uint32_t>& perm, std::vector<PermuteChunk>& scratch) {
-        // Eigen's fixed-size types hold their coefficients inline: copying bytes copies them.
-        static_assert(alignof(A) <= alignof(PermuteChunk));
-        const std::size_t n = perm.size();
-        const std::size_t words = (n * sizeof(A) + sizeof(PermuteChunk) - 1) / sizeof(PermuteChunk);
-        if (scratch.size() < words) scratch.resize(words);
-        A* out = reinterpret_cast<A*>(scratch.data());
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
-            for (std::size_t k = r.begin(); k != r.end(); ++k)
-                std::memcpy(static_cast<void*>(out + k), static_cast<const void*>(&a[perm[k]]), sizeof(A));
-        });
-        std::memcpy(static_cast<void*>(a.data()), out, n * sizeof(A));
+    struct Particle {
+        Vec<T, dim> x, v;
+        T m, V0, J;
+        Mat<T, dim> F, C;
+        std::int32_t material, body;
+        std::int64_t id;
+    };
+    Particle get(std::size_t i, bool with_F) const {
+        return {x[i], v[i], m[i], V0[i], J[i], with_F ? F[i] : Mat<T, dim>::Identity(), C[i], material[i], body[i], id[i]};
+    }
+    void set(std::size_t i, const Particle& q, bool with_F) {
+        x[i] = q.x, v[i] = q.v, m[i] = q.m, V0[i] = q.V0, J[i] = q.J, C[i] = q.C;
+        if (with_F) F[i] = q.F;
+        material[i] = q.material, body[i] = q.body, id[i] = q.id;
+    }
+    void move(std::size_t from, std::size_t to, bool with_F) {
+        x[to] = x[from], v[to] = v[from], m[to] = m[from], V0[to] = V0[from], J[to] = J[from], C[to] = C[from];
+        if (with_F) F[to] = F[from];
+        material[to] = material[from], body[to] = body[from], id[to] = id[from];
     }
 };
 

@@ -354,6 +354,7 @@ LoadedScene<dim> build(json scene, const std::string& file) {
             }
         }
         const int body = sim.add_body(name, mat);
+        sim.particles().reserve(sim.particles().size() + xs.size());  // exact: no doubling growth
         for (const auto& x : xs) {
             Vec<double, dim> v = v0;
             const Vec<double, dim> r = x - centre;

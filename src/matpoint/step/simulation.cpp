@@ -113,7 +113,24 @@ void Simulation<T, dim>::refresh_max_speed() {
 }
 
 template <class T, int dim>
+bool Simulation<T, dim>::stores_F() const {
+    for (const auto& m : m_materials)
+        if (m.uses_F()) return true;
+    return false;
+}
+
+template <class T, int dim>
+void Simulation<T, dim>::prepare() {
+    m_prepared = true;
+    if (!stores_F()) {
+        m_particles.F.clear();
+        m_particles.F.shrink_to_fit();
+    }
+}
+
+template <class T, int dim>
 void Simulation<T, dim>::transfer_to_grid(T dt) {
+    if (!m_prepared) prepare();
     dispatch_kernel(m_plan.kernel, [&](auto kernel) {
         using Kernel = decltype(kernel);
         {

@@ -44,12 +44,13 @@ struct Totals {
     AngularVec<double, dim> angular_momentum = AngularVec<double, dim>::Zero();
 };
 
-/// Bytes held per particle: the particle arrays plus the per-step scratch.
+/// Bytes held per particle: the attributes (F only where some material uses it) and the sort
+/// (block key, permutation, visited flag).
 template <class T, int dim>
-constexpr std::size_t particle_bytes_per_particle() {
-    // attributes, then the sort (key, slot, permutation) and the reordering buffer (largest attribute)
-    return 2 * sizeof(Vec<T, dim>) + 3 * sizeof(T) + 2 * sizeof(Mat<T, dim>) + 2 * sizeof(std::int32_t) +
-           sizeof(std::int64_t) + sizeof(std::uint64_t) + 2 * sizeof(std::uint32_t) + sizeof(Mat<T, dim>);
+constexpr std::size_t particle_bytes_per_particle(bool store_F = true) {
+    return 2 * sizeof(Vec<T, dim>) + 3 * sizeof(T) + (store_F ? 2 : 1) * sizeof(Mat<T, dim>) +
+           2 * sizeof(std::int32_t) + sizeof(std::int64_t) + sizeof(std::uint64_t) + sizeof(std::uint32_t) +
+           sizeof(std::uint8_t);
 }
 /// Bytes per active grid node: mass, velocity, old velocity.
 template <class T, int dim>
@@ -94,6 +95,8 @@ public:
     Totals<T, dim> totals() const;
     const StageTimes& stage_times() const { return m_times; }
     void reset_stage_times() { m_times = StageTimes{}; }
+    /// Whether particles store F (some material uses it); decided before the first step.
+    bool stores_F() const;
     /// Recomputes max |v_p| (after particles were changed from outside the step).
     void refresh_max_speed();
 
@@ -115,6 +118,9 @@ private:
     std::vector<Collider<dim>> m_colliders;
     SparseGrid<T, dim> m_grid;
     StageTimes m_times;
+    bool m_prepared = false;
+    /// Once, before the first transfer: drop F when no material uses it.
+    void prepare();
     T m_time = T(0);
     long m_step = 0;
     T m_max_speed = T(0);
