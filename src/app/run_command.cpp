@@ -82,9 +82,9 @@ struct Progress {
     }
 };
 
-template <int dim>
-std::vector<double> stats_values(const Simulation<double, dim>& sim, const StepSummary& s, double wall) {
-    const Totals<double, dim> t = sim.totals();
+template <class T, int dim>
+std::vector<double> stats_values(const Simulation<T, dim>& sim, const StepSummary& s, double wall) {
+    const Totals<T, dim> t = sim.totals();
     std::vector<double> v = {double(sim.time()), double(s.steps), s.dt_min, s.dt_max, wall,
                              double(sim.particles().size()), t.mass};
     for (int a = 0; a < dim; ++a) v.push_back(t.momentum[a]);
@@ -93,9 +93,9 @@ std::vector<double> stats_values(const Simulation<double, dim>& sim, const StepS
     return v;
 }
 
-template <int dim>
-int run_loaded(LoadedScene<dim>& scene, const RunOptions& o, const fs::path& out) {
-    Simulation<double, dim>& sim = *scene.sim;
+template <int dim, class T>
+int run_loaded(LoadedScene<dim, T>& scene, const RunOptions& o, const fs::path& out) {
+    Simulation<T, dim>& sim = *scene.sim;
     std::vector<std::string> material_names;
     for (const auto& m : sim.materials()) material_names.push_back(m.name);
 
@@ -107,7 +107,7 @@ int run_loaded(LoadedScene<dim>& scene, const RunOptions& o, const fs::path& out
         r << scene.info.resolved.dump(2) << "\n";
         if (!r) throw IoError((out / "scene.resolved.json").string() + ": cannot write");
     }
-    ParticleCacheWriter cache(out.string(), dim, sim.dx(), scene.info.resolved.dump(), material_names);
+    ParticleCacheWriter cache(out.string(), dim, double(sim.dx()), scene.info.resolved.dump(), material_names);
     StatsWriter stats((out / "stats.csv").string(), dim);
 
     cache.write_frame(0, make_frame_data(sim.particles(), 0.0));
@@ -208,6 +208,7 @@ int validate_scene(const RunOptions& o) {
         [&](auto& s) {
             auto& sim = *s.sim;
             constexpr int dim = std::decay_t<decltype(sim)>::dimension;
+            using T = typename std::decay_t<decltype(sim)>::scalar;
             const auto& p = sim.particles();
             std::printf("%s: valid %dD scene \"%s\": %zu particles, %zu bodies, %zu colliders, dx = %s m\n",
                         o.scene.c_str(), dim, s.info.name.c_str(), p.size(), sim.bodies().size(),
@@ -226,13 +227,13 @@ int validate_scene(const RunOptions& o) {
                             format_number(m.wave_speed()).c_str());
             // One P2G builds the real grid: its size, not a guess.
             sim.transfer_to_grid(0.0);
-            const double particle_bytes = double(p.size()) * double(particle_bytes_per_particle<double, dim>(sim.stores_F()));
-            const double grid_bytes = double(sim.grid().node_count()) * double(grid_bytes_per_node<double, dim>());
+            const double particle_bytes = double(p.size()) * double(particle_bytes_per_particle<T, dim>(sim.stores_F()));
+            const double grid_bytes = double(sim.grid().node_count()) * double(grid_bytes_per_node<T, dim>());
             const double dt = sim.next_dt(s.info.end_time);
             std::printf("  memory about %s MiB (particles %s MiB = %zu bytes each, grid %zu blocks %s MiB)\n",
                         format_number((particle_bytes + grid_bytes) / 1048576.0).c_str(),
                         format_number(particle_bytes / 1048576.0).c_str(),
-                        particle_bytes_per_particle<double, dim>(sim.stores_F()), sim.grid().block_count(),
+                        particle_bytes_per_particle<T, dim>(sim.stores_F()), sim.grid().block_count(),
                         format_number(grid_bytes / 1048576.0).c_str());
             std::printf("  first dt %s s: about %s steps to t = %s s (more if the flow speeds up), %d frames\n",
                         format_number(dt).c_str(), format_number(std::ceil(s.info.end_time / dt)).c_str(),
@@ -252,7 +253,8 @@ int bench_scene(const RunOptions& o) {
         [&](auto& s) {
             auto& sim = *s.sim;
             constexpr int dim = std::decay_t<decltype(sim)>::dimension;
-            const double far = 1e30;
+            using T = typename std::decay_t<decltype(sim)>::scalar;
+            const T far = T(1e30);
             for (int k = 0; k < 3; ++k) sim.advance_one_step(sim.next_dt(far));  // warm-up: caches, allocations
             sim.reset_stage_times();
             const auto t0 = std::chrono::steady_clock::now();
@@ -277,8 +279,8 @@ int bench_scene(const RunOptions& o) {
             const double rss = double(resident) * double(sysconf(_SC_PAGE_SIZE));
             std::printf("  memory: particles %zu bytes each, grid %.0f bytes per particle (%zu nodes); process resident "
                         "%.1f MiB (%.0f bytes per particle), peak %.1f MiB\n",
-                        particle_bytes_per_particle<double, dim>(sim.stores_F()),
-                        double(sim.grid().node_count() * grid_bytes_per_node<double, dim>()) / n, sim.grid().node_count(),
+                        particle_bytes_per_particle<T, dim>(sim.stores_F()),
+                        double(sim.grid().node_count() * grid_bytes_per_node<T, dim>()) / n, sim.grid().node_count(),
                         rss / 1048576.0, rss / n, double(ru.ru_maxrss) / 1024.0);
         },
         scene);

@@ -6,6 +6,7 @@
 
 #include "../helpers.h"
 #include "matpoint/core/errors.h"
+#include "matpoint/geometry/shapes.h"
 #include "matpoint/scene/scene_loader.h"
 
 using namespace matpoint;
@@ -328,4 +329,59 @@ TEST_CASE("fluid particles keep J only: F is dropped when no material uses it", 
     // 3D double: x, v (24 each), m, V0, J (8 each), C (72), material, body (4 each), id (8), sort (13).
     CHECK(particle_bytes_per_particle<double, 3>(false) == 173);
     CHECK(particle_bytes_per_particle<double, 3>(true) == 245);
+}
+
+TEST_CASE("precision: the float instantiation falls like the double one, scenes choose it", "[step][2d][3d]") {
+    auto fall = [](auto tag) {
+        using T = decltype(tag);
+        Domain<T, 3> d;
+        d.min.setZero();
+        d.max.setOnes();
+        SolverSettings s;
+        s.fixed_dt = 1e-3;
+        Simulation<T, 3> sim(d, T(0.05), Vec<T, 3>(0, T(-9.81), 0), s);
+        const nlohmann::json j = nlohmann::json::parse(jelly);
+        JsonReader r(j, "test");
+        const int mat = sim.add_material(read_material<T, 3>(r, "jelly"));
+        const auto xs = sample_shape(test::box<3>(Vec<double, 3>(0.4, 0.7, 0.4), Vec<double, 3>(0.6, 0.9, 0.6)), 0.05, 8);
+        const int body = sim.add_body("block", mat);
+        for (const auto& x : xs) sim.particles().push_back(x.cast<T>(), Vec<T, 3>::Zero(), T(1e-3), T(1e-6), T(1), mat, body);
+        for (int k = 0; k < 200; ++k) sim.advance_one_step(T(1e-3));
+        double y = 0;
+        for (const auto& x : sim.particles().x) y += double(x[1]);
+        return y / double(xs.size());
+    };
+    const double yd = fall(double{}), yf = fall(float{});
+    // 200 steps of single precision: relative round-off ~ 200 x 6e-8 on a 0.2 m drop.
+    CHECK(std::abs(yf - yd) < 1e-4);
+    CHECK(std::abs(yd - (0.8 - 9.81 * 1e-6 * 200 * 201 / 2)) < 1e-12);
+
+    nlohmann::json scene = {{"dim", 2},
+                            {"domain", {{"min", {0, 0}}, {"max", {1, 1}}}},
+                            {"dx", 0.05},
+                            {"end_time", 0.1},
+                            {"solver", {{"precision", "float"}}},
+                            {"bodies", {{{"material", "jelly"}, {"shape", {{"type", "sphere"}, {"center", {0.5, 0.5}}, {"radius", 0.2}}}}}}};
+    AnyScene any = load_scene_json(scene, "float.json");
+    REQUIRE(std::holds_alternative<LoadedScene<2, float>>(any));
+    auto& s = std::get<LoadedScene<2, float>>(any);
+    s.sim->advance_to(0.1f);
+    CHECK(s.info.resolved["solver"]["precision"] == "float");
+    CHECK(std::abs(s.sim->totals().mass - 1000 * 3.14159265 * 0.04) < 1e-3);
+}
+
+TEST_CASE("sparse grid: the same particles in a domain 8x larger touch the same blocks", "[grid][3d]") {
+    // The cost of a step follows the occupied blocks, never the empty volume.
+    auto blocks = [](double size) {
+        Domain<double, 3> d;
+        d.min.setZero();
+        d.max.setConstant(size);
+        Simulation<double, 3> sim(d, 0.02, Vec<double, 3>(0, -9.81, 0), SolverSettings{});
+        const int mat = sim.add_material(test::material_from<3>(jelly));
+        test::add_body<3>(sim, "b", mat, test::box<3>(Vec<double, 3>::Constant(0.1), Vec<double, 3>::Constant(0.3)), 8,
+                          Vec<double, 3>::Zero());
+        sim.advance_one_step(1e-4);
+        return std::pair{sim.grid().block_count(), sim.grid().node_count()};
+    };
+    CHECK(blocks(1.0) == blocks(2.0));
 }

@@ -16,13 +16,15 @@ Mat<T, dim> closest_rotation(const Mat<T, dim>& F) {
     if constexpr (dim == 2) {
         const T x = F(0, 0) + F(1, 1);
         const T y = F(1, 0) - F(0, 1);
-        const T r = std::hypot(x, y);
+        // sqrt, not hypot: F's entries are far from overflow, and hypot costs several times more.
+        const T r2 = x * x + y * y;
         Mat<T, 2> R;
-        if (r == T(0)) {
+        if (r2 == T(0)) {
             R.setIdentity();
             return R;
         }
-        const T c = x / r, s = y / r;
+        const T inv_r = T(1) / std::sqrt(r2);
+        const T c = x * inv_r, s = y * inv_r;
         R << c, -s, s, c;
         return R;
     } else {

@@ -15,10 +15,11 @@
 
 namespace matpoint {
 
-template <class Kernel, class T, int dim>
+/// Flip: the FLIP blend (compile-time, so that the node loop carries no flag).
+template <class Kernel, bool Flip, class T, int dim>
 void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& plan, ParticleSet<T, dim>& p) {
     const T inv_dx = grid.inv_dx();
-    const bool flip = plan.transfer == Transfer::flip;
+    constexpr bool flip = Flip;
     const T r = plan.flip_ratio;
     const auto& v = grid.velocity();
     const auto& v_old = grid.old_velocity();
@@ -41,14 +42,29 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& p
                         const Vec<T, dim> g = s.weight_gradient(o);
                         for (int b = 0; b < dim; ++b) C.col(b) += vn * g[b];
                     }
-                    if (flip) dv += w * (vn - v_old[n]);
+                    if constexpr (flip) dv += w * (vn - v_old[n]);
                 });
                 C *= Kernel::mls ? T(Kernel::inertia_inverse) * inv_dx : inv_dx;
-                p.v[i] = flip ? Vec<T, dim>(r * (p.v[i] + dv) + (T(1) - r) * v_pic) : v_pic;
+                if constexpr (flip)
+                    p.v[i] = r * (p.v[i] + dv) + (T(1) - r) * v_pic;
+                else
+                    p.v[i] = v_pic;
                 p.C[i] = C;
             }
         }
     });
+}
+
+}  // namespace matpoint
+
+namespace matpoint {
+
+template <class Kernel, class T, int dim>
+void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& plan, ParticleSet<T, dim>& p) {
+    if (plan.transfer == Transfer::flip)
+        grid_to_particles<Kernel, true>(grid, plan, p);
+    else
+        grid_to_particles<Kernel, false>(grid, plan, p);
 }
 
 }  // namespace matpoint

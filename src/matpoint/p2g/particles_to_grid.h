@@ -36,13 +36,14 @@ void for_each_material_run(const ParticleSet<T, dim>& p, const std::vector<Mater
     }
 }
 
-template <class Kernel, class T, int dim>
+/// KeepOld: also scatter the force-free momentum for FLIP (a compile-time choice, so that the
+/// node loop carries no flag).
+template <class Kernel, bool KeepOld, class T, int dim>
 void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<T, dim>>& materials,
                        const StepPlan<T, dim>& plan, T dt, SparseGrid<T, dim>& grid) {
     const T dx = grid.dx();
     const T inv_dx = grid.inv_dx();
     const bool apic = plan.transfer == Transfer::apic;
-    const bool keep_old = plan.keep_old_velocity;
     auto& mass = grid.mass();
     auto& mv = grid.velocity();
     auto& mv_old = grid.old_velocity();
@@ -71,18 +72,32 @@ void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<
                     if constexpr (!Kernel::mls) dmv += stress * (s.weight_gradient(o) * inv_dx);
                     mass[n] += w * mp;
                     mv[n] += dmv;
-                    if (keep_old) mv_old[n] += w * mvp;
+                    if constexpr (KeepOld) mv_old[n] += w * mvp;
                 });
             }
         });
     };
 
+    (void)mv_old;
     for (int c = 0; c < SparseGrid<T, dim>::neighbours; ++c) {
         const auto& list = grid.colour(c);
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, list.size()), [&](const auto& r) {
             for (std::size_t k = r.begin(); k != r.end(); ++k) scatter_block(list[k]);
         });
     }
+}
+
+}  // namespace matpoint
+
+namespace matpoint {
+
+template <class Kernel, class T, int dim>
+void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<T, dim>>& materials,
+                       const StepPlan<T, dim>& plan, T dt, SparseGrid<T, dim>& grid) {
+    if (plan.keep_old_velocity)
+        particles_to_grid<Kernel, true>(p, materials, plan, dt, grid);
+    else
+        particles_to_grid<Kernel, false>(p, materials, plan, dt, grid);
 }
 
 }  // namespace matpoint

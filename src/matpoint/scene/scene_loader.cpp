@@ -7,6 +7,7 @@
 #include <fstream>
 #include <map>
 #include <set>
+#include <type_traits>
 
 #include <unistd.h>
 
@@ -164,10 +165,10 @@ std::string known_materials(const std::string& scene_file) {
     return s;
 }
 
-template <int dim>
-LoadedScene<dim> build(json scene, const std::string& file) {
-    using Sim = Simulation<double, dim>;
-    LoadedScene<dim> out;
+template <class T, int dim>
+LoadedScene<dim, T> build(json scene, const std::string& file) {
+    using Sim = Simulation<T, dim>;
+    LoadedScene<dim, T> out;
     out.info.file = file;
     out.info.dim = dim;
     JsonReader root(scene, file);
@@ -194,7 +195,7 @@ LoadedScene<dim> build(json scene, const std::string& file) {
     for (int a = 0; a < dim; ++a) {
         const double cells = (domain.max[a] - domain.min[a]) / dx;
         if (cells < 2) root.fail("dx", "domain is less than 2 cells wide along axis " + std::to_string(a));
-        if (cells / SparseGrid<double, dim>::block_width + 2 > double(morton_max_coordinate<dim>()))
+        if (cells / SparseGrid<T, dim>::block_width + 2 > double(morton_max_coordinate<dim>()))
             root.fail("dx", "too many cells along axis " + std::to_string(a) + " for the block index");
     }
     const Vec<double, dim> gravity = read_vec_or<dim>(root, "gravity", Vec<double, dim>::Zero());
@@ -220,6 +221,7 @@ LoadedScene<dim> build(json scene, const std::string& file) {
         if (solver.cfl > 1) s.fail("cfl", "must be at most 1 for explicit MPM, got " + format_number(solver.cfl));
         solver.dt_max = s.positive_or("dt_max", 1e-3);
         solver.fixed_dt = s.positive_or("dt", 0.0, true);
+        s.choice("precision", {"double", "float"}, "double");  // chosen in load_scene_json
         s.finish();
     } else {
         root.allow("solver");
@@ -232,8 +234,14 @@ LoadedScene<dim> build(json scene, const std::string& file) {
                           {"cfl", solver.cfl},
                           {"dt_max", solver.dt_max}};
     if (solver.fixed_dt > 0) resolved["solver"]["dt"] = solver.fixed_dt;
+    resolved["solver"]["precision"] = std::is_same_v<T, float> ? "float" : "double";
 
-    out.sim = std::make_unique<Sim>(Domain<double, dim>(domain), dx, gravity, solver);
+    Domain<T, dim> sim_domain;
+    sim_domain.min = domain.min.template cast<T>();
+    sim_domain.max = domain.max.template cast<T>();
+    sim_domain.boundary = domain.boundary;
+    sim_domain.friction = T(domain.friction);
+    out.sim = std::make_unique<Sim>(sim_domain, T(dx), gravity.template cast<T>(), solver);
     Sim& sim = *out.sim;
 
     // ---- bodies -------------------------------------------------------------------------------
@@ -265,7 +273,7 @@ LoadedScene<dim> build(json scene, const std::string& file) {
                 mat = it->second;
             } else {
                 JsonReader mr(material_json, path);
-                mat = sim.add_material(read_material<double, dim>(mr, mname));
+                mat = sim.add_material(read_material<T, dim>(mr, mname));
                 material_index[mname] = mat;
             }
         } else if (mj.is_object()) {
@@ -273,14 +281,14 @@ LoadedScene<dim> build(json scene, const std::string& file) {
             std::string mname = mj.contains("name") && mj["name"].is_string() ? mj["name"].get<std::string>() : name;
             while (material_index.count(mname)) mname += "_";
             JsonReader mr(mj, file, b.pointer_of("material"));
-            mat = sim.add_material(read_material<double, dim>(mr, mname));
+            mat = sim.add_material(read_material<T, dim>(mr, mname));
             material_index[mname] = mat;
         } else {
             b.fail("material", "expected a material name or an object, got " + mj.dump());
         }
         material_json["name"] = sim.materials()[std::size_t(mat)].name;
         resolved["bodies"][bi]["material"] = material_json;
-        const Material<double, dim>& material = sim.materials()[std::size_t(mat)];
+        const Material<T, dim>& material = sim.materials()[std::size_t(mat)];
 
         const Shape<dim> shape = read_shape<dim>(b.object("shape"), file);
         absolute_mesh_path(resolved["bodies"][bi]["shape"], file);
@@ -313,7 +321,7 @@ LoadedScene<dim> build(json scene, const std::string& file) {
         // half again for the grid and the sampling's candidate points.
         expected_particles += shape.volume() * ppc / std::pow(dx, dim);
         {
-            const double bytes = expected_particles * double(particle_bytes_per_particle<double, dim>()) * 1.5;
+            const double bytes = expected_particles * double(particle_bytes_per_particle<T, dim>()) * 1.5;
             const double ram = double(sysconf(_SC_PHYS_PAGES)) * double(sysconf(_SC_PAGE_SIZE));
             if (ram > 0 && bytes > ram)
                 throw InputError(file + ": " + b.pointer_of("particles_per_cell") + ": about " +
@@ -341,10 +349,10 @@ LoadedScene<dim> build(json scene, const std::string& file) {
         Vec<double, dim> up = Vec<double, dim>::Zero();
         double top = 0;
         if (initial == "hydrostatic") {
-            if (!std::holds_alternative<VolumetricFluid<double, dim>>(material.model))
+            if (!std::holds_alternative<VolumetricFluid<T, dim>>(material.model))
                 b.fail("initial_state", "\"hydrostatic\" needs a volumetric_fluid material, body \"" + name +
                                             "\" is " + material.model_name());
-            kappa = std::get<VolumetricFluid<double, dim>>(material.model).kappa;
+            kappa = double(std::get<VolumetricFluid<T, dim>>(material.model).kappa);
             if (gravity.norm() > 0) up = -gravity / gravity.norm();
             top = -1e300;
             for (int c = 0; c < (1 << dim); ++c) {  // highest point of the shape along up
@@ -365,14 +373,15 @@ LoadedScene<dim> build(json scene, const std::string& file) {
             }
             double J = 1;
             if (kappa > 0) {
-                J = 1 - material.density * gravity.norm() * (top - up.dot(x)) / kappa;
+                J = 1 - double(material.density) * gravity.norm() * (top - up.dot(x)) / kappa;
                 if (J <= 0.5)
                     throw InputError(file + ": " + b.pointer_of("initial_state") + ": body \"" + name +
                                      "\": hydrostatic compression J = " + format_number(J) +
                                      " is too large for bulk_modulus " + format_number(kappa));
             }
             const double V0 = Vp / J;  // reference volume at J = 1
-            sim.particles().push_back(x, v, material.density * V0, V0, J, mat, body);
+            sim.particles().push_back(x.template cast<T>(), v.template cast<T>(), T(double(material.density) * V0), T(V0),
+                                      T(J), mat, body);
         }
     }
     // ---- colliders ----------------------------------------------------------------------------
@@ -434,8 +443,12 @@ AnyScene load_scene_json(json scene, const std::string& file) {
     if (!scene.is_object()) throw InputError(file + ": /: expected an object");
     if (!scene.contains("dim")) throw InputError(file + ": /dim: missing required key (2 or 3)");
     const json& d = scene["dim"];
-    if (d == 2) return build<2>(std::move(scene), file);
-    if (d == 3) return build<3>(std::move(scene), file);
+    // The scalar type is chosen before the scene is read (the reader then validates the key).
+    bool single = false;
+    if (scene.contains("solver") && scene["solver"].is_object() && scene["solver"].contains("precision"))
+        single = scene["solver"]["precision"] == "float";
+    if (d == 2) return single ? AnyScene(build<float, 2>(std::move(scene), file)) : AnyScene(build<double, 2>(std::move(scene), file));
+    if (d == 3) return single ? AnyScene(build<float, 3>(std::move(scene), file)) : AnyScene(build<double, 3>(std::move(scene), file));
     throw InputError(file + ": /dim: expected 2 or 3, got " + d.dump());
 }
 

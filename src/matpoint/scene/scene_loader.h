@@ -21,13 +21,14 @@ struct SceneInfo {
     nlohmann::json resolved;  ///< the scene after --set, with defaults and materials filled in
 };
 
-template <int dim>
+/// T: the scalar of the simulation, double unless `"solver": {"precision": "float"}`.
+template <int dim, class T = double>
 struct LoadedScene {
     SceneInfo info;
-    std::unique_ptr<Simulation<double, dim>> sim;
+    std::unique_ptr<Simulation<T, dim>> sim;
 };
 
-using AnyScene = std::variant<LoadedScene<2>, LoadedScene<3>>;
+using AnyScene = std::variant<LoadedScene<2>, LoadedScene<3>, LoadedScene<2, float>, LoadedScene<3, float>>;
 
 /// Applies "--set" overrides "/json/pointer=VALUE" (VALUE as JSON, else as a plain string).
 void apply_overrides(nlohmann::json& scene, const std::vector<std::string>& overrides, const std::string& file);

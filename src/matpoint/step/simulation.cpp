@@ -186,5 +186,7 @@ Totals<T, dim> Simulation<T, dim>::totals() const {
 // The one place where the core is instantiated.
 template class Simulation<double, 2>;
 template class Simulation<double, 3>;
+template class Simulation<float, 2>;
+template class Simulation<float, 3>;
 
 }  // namespace matpoint

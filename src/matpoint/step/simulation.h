@@ -62,6 +62,7 @@ template <class T, int dim>
 class Simulation {
 public:
     static constexpr int dimension = dim;
+    using scalar = T;
     Simulation(const Domain<T, dim>& domain, T dx, const Vec<T, dim>& gravity, const SolverSettings& solver);
 
     // ---- set-up -------------------------------------------------------------------------------
