@@ -86,6 +86,10 @@ target_link_libraries(matpoint_app
 add_executable(matpoint src/app/main.cpp)
 target_link_libraries(matpoint PRIVATE matpoint_app matpoint::warnings)
 
+# Memory bandwidth (bench/stream.cpp) for the roofline ratio of the benchmark figures.
+add_executable(matpoint_stream bench/stream.cpp)
+target_link_libraries(matpoint_stream PRIVATE TBB::tbb matpoint::warnings)
+
 if(MATPOINT_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
