@@ -257,6 +257,7 @@ int bench_scene(const RunOptions& o) {
             const T far = T(1e30);
             for (int k = 0; k < 3; ++k) sim.advance_one_step(sim.next_dt(far));  // warm-up: caches, allocations
             sim.reset_stage_times();
+            const std::size_t reorders0 = sim.grid().reorder_count();
             const auto t0 = std::chrono::steady_clock::now();
             for (int k = 0; k < o.steps; ++k) sim.advance_one_step(sim.next_dt(far));
             const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -268,7 +269,8 @@ int bench_scene(const RunOptions& o) {
             std::printf("%s: %zu particles, %zu grid blocks, %d steps, %d threads\n", o.scene.c_str(),
                         sim.particles().size(), sim.grid().block_count(), o.steps,
                         int(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)));
-            std::printf("  %.3g particle-steps/s (%.1f ns per particle-step)\n", n * o.steps / wall, wall * per);
+            std::printf("  %.3g particle-steps/s (%.1f ns per particle-step); particles reordered on %zu of %d steps\n",
+                        n * o.steps / wall, wall * per, sim.grid().reorder_count() - reorders0, o.steps);
             std::printf("  ns per particle: sort %.1f, p2g (with stress) %.1f, grid update %.1f, g2p %.1f, particle update %.1f\n",
                         t.sort * per, t.p2g * per, t.grid * per, t.g2p * per, t.particles * per);
             long pages = 0, resident = 0;

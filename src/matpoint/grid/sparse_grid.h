@@ -84,6 +84,7 @@ public:
             m_perm.resize(n);
             for (std::size_t i = 0; i < n; ++i) m_perm[m_count[m_particle_keys[i]]++] = std::uint32_t(i);
             p.permute(m_perm, m_visited);
+            ++m_reorders;
         }
 
         // The particle blocks: one per distinct key, in Morton order.
@@ -152,6 +153,8 @@ public:
     }
 
     std::size_t block_count() const { return m_keys.size(); }
+    /// How many rebuilds had to reorder the particles (some particle changed block).
+    std::size_t reorder_count() const { return m_reorders; }
     std::size_t node_count() const { return m_mass.size(); }
     const std::vector<ParticleBlock>& particle_blocks() const { return m_particle_blocks; }
     const std::vector<std::uint32_t>& colour(int c) const { return m_colours[c]; }
@@ -255,6 +258,7 @@ private:
     std::vector<std::uint64_t> m_run_keys;
     std::vector<std::uint32_t> m_count, m_perm;
     std::vector<std::uint8_t> m_visited;
+    std::size_t m_reorders = 0;
     std::vector<ParticleBlock> m_particle_blocks;
     std::vector<IVec<dim>> m_particle_block_coords;
     std::vector<std::int32_t> m_neighbour_table;
