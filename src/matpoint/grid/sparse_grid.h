@@ -66,10 +66,10 @@ public:
         // by binary search, and a prefix sum places it. O(N) and deterministic; skipped entirely
         // when no particle changed block.
         const bool sorted = std::is_sorted(m_particle_keys.begin(), m_particle_keys.end());
-        m_run_keys.clear();
-        for (std::size_t i = 0; i < n; ++i)
-            if (i == 0 || m_particle_keys[i] != m_particle_keys[i - 1]) m_run_keys.push_back(m_particle_keys[i]);
         if (!sorted) {
+            m_run_keys.clear();
+            for (std::size_t i = 0; i < n; ++i)
+                if (i == 0 || m_particle_keys[i] != m_particle_keys[i - 1]) m_run_keys.push_back(m_particle_keys[i]);
             std::sort(m_run_keys.begin(), m_run_keys.end());
             m_run_keys.erase(std::unique(m_run_keys.begin(), m_run_keys.end()), m_run_keys.end());
             // The particle keys become their block slots (so no second array is needed).
@@ -92,11 +92,10 @@ public:
         m_particle_block_coords.clear();
         for (std::size_t i = 0; i < n;) {
             std::size_t j = i + 1;
-            const std::uint64_t key = sorted ? m_particle_keys[i] : m_run_keys[m_particle_blocks.size()];
             if (sorted) {
-                while (j < n && m_particle_keys[j] == key) ++j;
+                while (j < n && m_particle_keys[j] == m_particle_keys[i]) ++j;
             } else {
-                j = i + (m_count[m_particle_blocks.size()] - std::uint32_t(i));  // counts were turned into ends
+                j = m_count[m_particle_blocks.size()];  // placing turned each block's start into its end
             }
             m_particle_blocks.push_back({std::uint32_t(i), std::uint32_t(j), -1});
             m_particle_block_coords.push_back(particle_block(p.x[i], Kernel{}));
