@@ -43,7 +43,7 @@ int add_body(Simulation<double, dim>& sim, const std::string& name, int material
     const double Vp = shape.volume() / double(xs.size());
     const double rho = sim.materials()[std::size_t(material)].density;
     const int body = sim.add_body(name, material);
-    for (const auto& x : xs) sim.particles().push_back(x, velocity, rho * Vp, Vp, 1.0, material, body);
+    for (const auto& x : xs) sim.particles().push_back(x, velocity, rho * Vp, 1.0, material, body);
     sim.refresh_max_speed();
     return body;
 }

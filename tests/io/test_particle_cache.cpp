@@ -13,7 +13,7 @@ TEST_CASE("particle cache: frames read back bit for bit in id order", "[io][3d]"
     std::filesystem::create_directories(dir);
     ParticleSet<double, 3> p;
     for (int i = 0; i < 5; ++i)
-        p.push_back(Vec<double, 3>(i, 2 * i, 0.1 * i), Vec<double, 3>(-i, 0, 1), 0.5 + i, 1e-6, 1.0 - 0.01 * i, i % 2, 0);
+        p.push_back(Vec<double, 3>(i, 2 * i, 0.1 * i), Vec<double, 3>(-i, 0, 1), 0.5 + i, 1.0 - 0.01 * i, i % 2, 0);
     p.permute({4, 2, 0, 1, 3});  // storage order differs from id order
     ParticleCacheWriter w(dir.string(), 3, 0.01, R"({"dim": 3})", {"water", "jelly"});
     w.write_frame(0, make_frame_data(p, 0.0));

@@ -326,9 +326,9 @@ TEST_CASE("fluid particles keep J only: F is dropped when no material uses it", 
     CHECK(sim.particles().F.empty());
     CHECK(!sim.stores_F());
     CHECK(sim.totals().mass == m0);
-    // 3D double: x, v (24 each), m, V0, J (8 each), C (72), material, body (4 each), id (8), sort (13).
-    CHECK(particle_bytes_per_particle<double, 3>(false) == 173);
-    CHECK(particle_bytes_per_particle<double, 3>(true) == 245);
+    // 3D double: x, v (24 each), m, J (8 each), C (72), material, body (4 each), id (8), sort (13).
+    CHECK(particle_bytes_per_particle<double, 3>(false) == 165);
+    CHECK(particle_bytes_per_particle<double, 3>(true) == 237);
 }
 
 TEST_CASE("precision: the float instantiation falls like the double one, scenes choose it", "[step][2d][3d]") {
@@ -345,7 +345,7 @@ TEST_CASE("precision: the float instantiation falls like the double one, scenes 
         const int mat = sim.add_material(read_material<T, 3>(r, "jelly"));
         const auto xs = sample_shape(test::box<3>(Vec<double, 3>(0.4, 0.7, 0.4), Vec<double, 3>(0.6, 0.9, 0.6)), 0.05, 8);
         const int body = sim.add_body("block", mat);
-        for (const auto& x : xs) sim.particles().push_back(x.cast<T>(), Vec<T, 3>::Zero(), T(1e-3), T(1e-6), T(1), mat, body);
+        for (const auto& x : xs) sim.particles().push_back(x.cast<T>(), Vec<T, 3>::Zero(), T(1e-3), T(1), mat, body);
         for (int k = 0; k < 200; ++k) sim.advance_one_step(T(1e-3));
         double y = 0;
         for (const auto& x : sim.particles().x) y += double(x[1]);

@@ -22,7 +22,7 @@
 
 namespace matpoint {
 
-/// Calls f(model, begin, end) for each run of equal material index in [begin, end): models are
+/// Calls f(model, material, begin, end) for each run of equal material index in [begin, end): models are
 /// dispatched once per batch, never per particle.
 template <class T, int dim, class F>
 void for_each_material_run(const ParticleSet<T, dim>& p, const std::vector<Material<T, dim>>& materials,
@@ -31,7 +31,7 @@ void for_each_material_run(const ParticleSet<T, dim>& p, const std::vector<Mater
         const std::int32_t mat = p.material[i];
         std::uint32_t j = i + 1;
         while (j < end && p.material[j] == mat) ++j;
-        std::visit([&](const auto& model) { f(model, i, j); }, materials[mat].model);
+        std::visit([&](const auto& model) { f(model, materials[mat], i, j); }, materials[mat].model);
         i = j;
     }
 }
@@ -51,7 +51,8 @@ void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<
 
     auto scatter_block = [&](std::size_t pb) {
         for_each_material_run(p, materials, blocks[pb].begin, blocks[pb].end,
-                              [&](const auto& model, std::uint32_t i0, std::uint32_t i1) {
+                              [&](const auto& model, const Material<T, dim>& material, std::uint32_t i0, std::uint32_t i1) {
+            const T dt_over_rho = dt / material.density;  // V0 = m / rho
             for (std::uint32_t i = i0; i < i1; ++i) {
                 const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
                 const T mp = p.m[i];
@@ -59,9 +60,9 @@ void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<
                 // -dt V0 tau [N m s], the stress computed here, once per particle, never stored.
                 Mat<T, dim> stress;
                 if constexpr (std::decay_t<decltype(model)>::uses_F)
-                    stress = (-dt * p.V0[i]) * model.kirchhoff(p.F[i], p.J[i], p.C[i]);
+                    stress = (-dt_over_rho * p.m[i]) * model.kirchhoff(p.F[i], p.J[i], p.C[i]);
                 else  // fluids: J only (F may not be stored at all)
-                    stress = (-dt * p.V0[i]) * model.kirchhoff(Mat<T, dim>::Identity(), p.J[i], p.C[i]);
+                    stress = (-dt_over_rho * p.m[i]) * model.kirchhoff(Mat<T, dim>::Identity(), p.J[i], p.C[i]);
                 // Affine part acting on (x_i - x_p) / dx: (APIC m C + the MLS force term) dx.
                 Mat<T, dim> Q = apic ? Mat<T, dim>((mp * dx) * p.C[i]) : Mat<T, dim>::Zero();
                 if constexpr (Kernel::mls) Q += (T(Kernel::inertia_inverse) * inv_dx) * stress;

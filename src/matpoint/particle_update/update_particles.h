@@ -78,7 +78,7 @@ ParticleFailure update_particles(ParticleSet<T, dim>& p, const std::vector<Mater
         for (std::size_t pb = range.begin(); pb != range.end(); ++pb) {
             T vmax2 = T(0);
             for_each_material_run(p, materials, blocks[pb].begin, blocks[pb].end,
-                                  [&](const auto& model, std::uint32_t i0, std::uint32_t i1) {
+                                  [&](const auto& model, const Material<T, dim>&, std::uint32_t i0, std::uint32_t i1) {
                 using Model = std::decay_t<decltype(model)>;
                 for (std::uint32_t i = i0; i < i1; ++i) {
                     if constexpr (Model::uses_F) {

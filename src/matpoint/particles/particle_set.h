@@ -9,10 +9,11 @@
 
 namespace matpoint {
 
-/// Every attribute is one array of length size(). Units: x [m], v [m/s], m [kg], V0 [m^3] (reference
-/// volume, at J = 1), F [-] deformation gradient, J = det F [-], C [1/s] APIC affine matrix (also the
-/// velocity gradient used to update F), material: index into the simulation's materials, body: index
-/// into its bodies, id: stable 64-bit identifier that survives every reordering.
+/// Every attribute is one array of length size(). Units: x [m], v [m/s], m [kg] (the reference
+/// volume, at J = 1, is derived: V0 = m / density), F [-] deformation gradient, J = det F [-],
+/// C [1/s] APIC affine matrix (also the velocity gradient used to update F), material: index into
+/// the simulation's materials, body: index into its bodies, id: stable 64-bit identifier that
+/// survives every reordering.
 ///
 /// Fluid models read only J (see Material::uses_F): when no material of the simulation uses F,
 /// the F array is dropped (empty) before the first step.
@@ -21,7 +22,6 @@ struct ParticleSet {
     std::vector<Vec<T, dim>> x;
     std::vector<Vec<T, dim>> v;
     std::vector<T> m;
-    std::vector<T> V0;
     std::vector<Mat<T, dim>> F;
     std::vector<T> J;
     std::vector<Mat<T, dim>> C;
@@ -32,16 +32,15 @@ struct ParticleSet {
     std::size_t size() const { return x.size(); }
 
     void reserve(std::size_t n) {
-        x.reserve(n), v.reserve(n), m.reserve(n), V0.reserve(n), F.reserve(n), J.reserve(n), C.reserve(n);
+        x.reserve(n), v.reserve(n), m.reserve(n), F.reserve(n), J.reserve(n), C.reserve(n);
         material.reserve(n), body.reserve(n), id.reserve(n);
     }
 
-    void push_back(const Vec<T, dim>& xp, const Vec<T, dim>& vp, T mp, T V0p, T Jp, std::int32_t mat,
+    void push_back(const Vec<T, dim>& xp, const Vec<T, dim>& vp, T mp, T Jp, std::int32_t mat,
                    std::int32_t bod) {
         x.push_back(xp);
         v.push_back(vp);
         m.push_back(mp);
-        V0.push_back(V0p);
         F.push_back(Mat<T, dim>::Identity());
         J.push_back(Jp);
         C.push_back(Mat<T, dim>::Zero());
@@ -79,21 +78,21 @@ struct ParticleSet {
 private:
     struct Particle {
         Vec<T, dim> x, v;
-        T m, V0, J;
+        T m, J;
         Mat<T, dim> F, C;
         std::int32_t material, body;
         std::int64_t id;
     };
     Particle get(std::size_t i, bool with_F) const {
-        return {x[i], v[i], m[i], V0[i], J[i], with_F ? F[i] : Mat<T, dim>::Identity(), C[i], material[i], body[i], id[i]};
+        return {x[i], v[i], m[i], J[i], with_F ? F[i] : Mat<T, dim>::Identity(), C[i], material[i], body[i], id[i]};
     }
     void set(std::size_t i, const Particle& q, bool with_F) {
-        x[i] = q.x, v[i] = q.v, m[i] = q.m, V0[i] = q.V0, J[i] = q.J, C[i] = q.C;
+        x[i] = q.x, v[i] = q.v, m[i] = q.m, J[i] = q.J, C[i] = q.C;
         if (with_F) F[i] = q.F;
         material[i] = q.material, body[i] = q.body, id[i] = q.id;
     }
     void move(std::size_t from, std::size_t to, bool with_F) {
-        x[to] = x[from], v[to] = v[from], m[to] = m[from], V0[to] = V0[from], J[to] = J[from], C[to] = C[from];
+        x[to] = x[from], v[to] = v[from], m[to] = m[from], J[to] = J[from], C[to] = C[from];
         if (with_F) F[to] = F[from];
         material[to] = material[from], body[to] = body[from], id[to] = id[from];
     }

@@ -380,7 +380,7 @@ LoadedScene<dim, T> build(json scene, const std::string& file) {
                                      " is too large for bulk_modulus " + format_number(kappa));
             }
             const double V0 = Vp / J;  // reference volume at J = 1
-            sim.particles().push_back(x.template cast<T>(), v.template cast<T>(), T(double(material.density) * V0), T(V0),
+            sim.particles().push_back(x.template cast<T>(), v.template cast<T>(), T(double(material.density) * V0),
                                       T(J), mat, body);
         }
     }

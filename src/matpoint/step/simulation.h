@@ -48,7 +48,7 @@ struct Totals {
 /// (block key, permutation, visited flag).
 template <class T, int dim>
 constexpr std::size_t particle_bytes_per_particle(bool store_F = true) {
-    return 2 * sizeof(Vec<T, dim>) + 3 * sizeof(T) + (store_F ? 2 : 1) * sizeof(Mat<T, dim>) +
+    return 2 * sizeof(Vec<T, dim>) + 2 * sizeof(T) + (store_F ? 2 : 1) * sizeof(Mat<T, dim>) +
            2 * sizeof(std::int32_t) + sizeof(std::int64_t) + sizeof(std::uint64_t) + sizeof(std::uint32_t) +
            sizeof(std::uint8_t);
 }
