@@ -6,6 +6,9 @@
 ///   FLIP: v_p = r (v_p + sum_i w_ip (v_i - v_i^old)) + (1 - r) v_PIC,  r = flip_ratio
 ///   APIC: v_p = v_PIC, and C_p is the affine matrix carried to the next P2G [Jiang et al. 2015]
 /// For quadratic/cubic B-splines C_p = D^-1 sum_i w_ip v_i (x_i - x_p)^T = B_p D_p^-1.
+#include <array>
+#include <utility>
+
 #include <tbb/parallel_for.h>
 
 #include "matpoint/grid/sparse_grid.h"
@@ -24,27 +27,67 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& p
     const auto& v = grid.velocity();
     const auto& v_old = grid.old_velocity();
     const auto& blocks = grid.particle_blocks();
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks.size()), [&](const auto& range) {
+    constexpr int WS = window_size<Kernel, dim>();
+    constexpr int W = window_width<Kernel>();
+    constexpr int S = Kernel::support;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks.size()), [&](const tbb::blocked_range<std::size_t>& range) {
+        // The block's window of node velocities (and their change, for FLIP), gathered once.
+        std::array<Vec<T, dim>, WS> wv;
+        std::array<Vec<T, dim>, flip ? WS : 1> wdv;
         for (std::size_t pb = range.begin(); pb != range.end(); ++pb) {
+            grid.template for_each_window_node<Kernel>(pb, [&](int l, std::size_t n) {
+                wv[l] = v[n];
+                if constexpr (flip) wdv[l] = v[n] - v_old[n];
+            });
             for (std::uint32_t i = blocks[pb].begin; i < blocks[pb].end; ++i) {
                 const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
                 Vec<T, dim> v_pic = Vec<T, dim>::Zero();
                 Vec<T, dim> dv = Vec<T, dim>::Zero();
                 Mat<T, dim> C = Mat<T, dim>::Zero();
-                // B = sum_i v_i g^T; for the MLS kernels g = w (x_i - x_p)/dx, scaled by D^-1 dx once below.
-                grid.for_each_stencil_node(pb, s, [&](std::size_t n, T w, const Vec<T, dim>& offset, const IVec<dim>& o) {
-                    const Vec<T, dim> vn = v[n];
-                    const Vec<T, dim> wv = w * vn;
-                    v_pic += wv;
-                    if constexpr (Kernel::mls) {
-                        for (int b = 0; b < dim; ++b) C.col(b) += wv * offset[b];
+                if constexpr (Kernel::mls) {
+                    // Separable sums over the rows of the stencil (x fastest): with integer offsets o,
+                    // B = sum w v o^T, and sum w v (x_i - x_p)^T / dx = B - v_pic frac^T.
+                    const int base = grid.window_index(pb, s);
+                    auto row = [&](int l, T wr) {
+                        Vec<T, dim> rv = s.w[0][0] * wv[l], rvi = Vec<T, dim>::Zero();
+                        if constexpr (flip) dv += (wr * s.w[0][0]) * wdv[l];
+                        for (int a = 1; a < S; ++a) {
+                            const Vec<T, dim> t = s.w[0][a] * wv[l + a];
+                            rv += t;
+                            rvi += T(a) * t;
+                            if constexpr (flip) dv += (wr * s.w[0][a]) * wdv[l + a];
+                        }
+                        return std::pair<Vec<T, dim>, Vec<T, dim>>(wr * rv, wr * rvi);
+                    };
+                    if constexpr (dim == 2) {
+                        for (int j = 0; j < S; ++j) {
+                            const auto [rv, rvi] = row(base + j * W, s.w[1][j]);
+                            v_pic += rv;
+                            C.col(0) += rvi;
+                            C.col(1) += T(j) * rv;
+                        }
                     } else {
+                        for (int k = 0; k < S; ++k)
+                            for (int j = 0; j < S; ++j) {
+                                const auto [rv, rvi] = row(base + (k * W + j) * W, s.w[1][j] * s.w[2][k]);
+                                v_pic += rv;
+                                C.col(0) += rvi;
+                                C.col(1) += T(j) * rv;
+                                C.col(2) += T(k) * rv;
+                            }
+                    }
+                    C -= v_pic * s.frac.transpose();
+                    C *= T(Kernel::inertia_inverse) * inv_dx;
+                } else {
+                    grid.for_each_window_stencil_node(pb, s, [&](int l, T w, const Vec<T, dim>&, const IVec<dim>& o) {
+                        const Vec<T, dim> vn = wv[l];
+                        v_pic += w * vn;
                         const Vec<T, dim> g = s.weight_gradient(o);
                         for (int b = 0; b < dim; ++b) C.col(b) += vn * g[b];
-                    }
-                    if constexpr (flip) dv += w * (vn - v_old[n]);
-                });
-                C *= Kernel::mls ? T(Kernel::inertia_inverse) * inv_dx : inv_dx;
+                        if constexpr (flip) dv += w * wdv[l];
+                    });
+                    C *= inv_dx;
+                }
                 if constexpr (flip)
                     p.v[i] = r * (p.v[i] + dv) + (T(1) - r) * v_pic;
                 else

@@ -23,6 +23,20 @@
 
 namespace matpoint {
 
+/// The dense window of a particle block: the block_width + support - 1 nodes per axis, 4 b ..
+/// 4 b + W - 1, that the stencils of its particles can reach (x fastest). Transfers gather node
+/// data into it, or accumulate into it and add it to the grid once per block, so that the
+/// per-node loop of a particle is plain strided arithmetic with no block lookup.
+template <class Kernel>
+constexpr int window_width() {
+    return 4 + Kernel::support - 1;
+}
+template <class Kernel, int dim>
+constexpr int window_size() {
+    return dim == 2 ? window_width<Kernel>() * window_width<Kernel>()
+                    : window_width<Kernel>() * window_width<Kernel>() * window_width<Kernel>();
+}
+
 template <class T, int dim>
 class SparseGrid {
 public:
@@ -58,8 +72,14 @@ public:
         const std::size_t n = p.size();
         m_particle_keys.resize(n);
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const auto& r) {
-            for (std::size_t i = r.begin(); i != r.end(); ++i)
-                m_particle_keys[i] = morton_encode<dim>(particle_block(p.x[i], Kernel{}));
+            // Neighbours in storage share their block almost always: encode only on a change.
+            IVec<dim> last = IVec<dim>::Constant(-1);
+            std::uint64_t key = 0;
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                const IVec<dim> b = particle_block(p.x[i], Kernel{});
+                if (b != last) key = morton_encode<dim>(b), last = b;
+                m_particle_keys[i] = key;
+            }
         });
         // Stable counting sort by block: the keys of the runs (few: the blocks of the last step and
         // the ones particles moved into) are sorted and made unique, each particle finds its block
@@ -145,9 +165,9 @@ public:
     /// Block coordinates of the particle at x for Kernel.
     template <class Kernel>
     IVec<dim> particle_block(const Vec<T, dim>& x, Kernel) const {
-        const Stencil<Kernel, T, dim> s(to_grid(x));
+        const Vec<T, dim> xg = to_grid(x);
         IVec<dim> b;
-        for (int a = 0; a < dim; ++a) b[a] = s.base[a] >> block_shift;
+        for (int a = 0; a < dim; ++a) b[a] = Kernel::base(xg[a]) >> block_shift;
         return b;
     }
 
@@ -162,59 +182,68 @@ public:
     /// Active block index of neighbour k (bit a of k: +1 along axis a) of particle block pb.
     std::int32_t neighbour(std::size_t pb, int k) const { return m_neighbour_table[pb * neighbours + k]; }
 
-    /// Node storage index of global node g, given the particle block pb whose stencil contains it.
-    std::size_t node_index(std::size_t pb, const IVec<dim>& g) const {
-        const IVec<dim>& b = m_particle_block_coords[pb];
-        int k = 0, local = 0, stride = 1;
-        for (int a = 0; a < dim; ++a) {
-            int l = g[a] - (b[a] << block_shift);
-            if (l >= block_width) {
-                k |= 1 << a;
-                l -= block_width;
-            }
-            local += l * stride;
-            stride *= block_width;
+    /// Calls f(window index, node storage index) for every node of particle block pb's window.
+    template <class Kernel, class F>
+    void for_each_window_node(std::size_t pb, F&& f) const {
+        constexpr int W = window_width<Kernel>();
+        const std::int32_t* nb = &m_neighbour_table[pb * neighbours];
+        auto part = [](int u, int axis, int stride, int& bit, int& local) {
+            bit |= (u >= block_width) << axis;
+            local += (u & (block_width - 1)) * stride;
+        };
+        if constexpr (dim == 2) {
+            for (int v = 0; v < W; ++v)
+                for (int u = 0; u < W; ++u) {
+                    int bit = 0, local = 0;
+                    part(u, 0, 1, bit, local);
+                    part(v, 1, block_width, bit, local);
+                    f(v * W + u, std::size_t(nb[bit]) * nodes_per_block + std::size_t(local));
+                }
+        } else {
+            for (int t = 0; t < W; ++t)
+                for (int v = 0; v < W; ++v)
+                    for (int u = 0; u < W; ++u) {
+                        int bit = 0, local = 0;
+                        part(u, 0, 1, bit, local);
+                        part(v, 1, block_width, bit, local);
+                        part(t, 2, block_width * block_width, bit, local);
+                        f((t * W + v) * W + u, std::size_t(nb[bit]) * nodes_per_block + std::size_t(local));
+                    }
         }
-        return std::size_t(neighbour(pb, k)) * nodes_per_block + std::size_t(local);
     }
 
-    /// Visits the Kernel::support^dim nodes of stencil s of a particle in particle block pb:
-    /// f(node storage index, w_ip, (x_i - x_p) / dx, stencil offset o). Per-axis block bits, local
-    /// offsets and weights are computed once per particle; the innermost loop runs along x, the
-    /// contiguous axis of a block.
-    template <class Kernel, class F>
-    void for_each_stencil_node(std::size_t pb, const Stencil<Kernel, T, dim>& s, F&& f) const {
-        constexpr int S = Kernel::support;
+    /// Index, in particle block pb's window, of the first node of stencil s (window_width<Kernel>
+    /// apart along y, its square along z).
+    template <class Kernel>
+    int window_index(std::size_t pb, const Stencil<Kernel, T, dim>& s) const {
+        constexpr int W = window_width<Kernel>();
         const IVec<dim>& b = m_particle_block_coords[pb];
-        const std::int32_t* nb = &m_neighbour_table[pb * neighbours];
-        int bit[dim][S], loc[dim][S];
+        int base = 0;
+        for (int a = dim - 1; a >= 0; --a) base = base * W + (s.base[a] - (b[a] << block_shift));
+        return base;
+    }
+
+    /// Visits the support^dim nodes of stencil s of a particle of particle block pb in the
+    /// block's window: f(window index, w_ip, (x_i - x_p) / dx, stencil offset o).
+    template <class Kernel, class F>
+    void for_each_window_stencil_node(std::size_t pb, const Stencil<Kernel, T, dim>& s, F&& f) const {
+        constexpr int S = Kernel::support;
+        constexpr int W = window_width<Kernel>();
+        const int base = window_index(pb, s);
         T d[dim][S];
-        for (int a = 0, stride = 1; a < dim; ++a, stride *= block_width) {
-            for (int i = 0; i < S; ++i) {
-                int l = s.base[a] + i - (b[a] << block_shift);
-                const int up = l >= block_width;
-                l -= up * block_width;
-                bit[a][i] = up << a;
-                loc[a][i] = l * stride;
-                d[a][i] = T(i) - s.frac[a];
-            }
-        }
+        for (int a = 0; a < dim; ++a)
+            for (int i = 0; i < S; ++i) d[a][i] = T(i) - s.frac[a];
         if constexpr (dim == 2) {
             for (int j = 0; j < S; ++j)
-                for (int i = 0; i < S; ++i) {
-                    const std::size_t n = std::size_t(nb[bit[0][i] | bit[1][j]]) * nodes_per_block +
-                                          std::size_t(loc[0][i] + loc[1][j]);
-                    f(n, s.w[0][i] * s.w[1][j], Vec<T, 2>(d[0][i], d[1][j]), IVec<2>(i, j));
-                }
+                for (int i = 0; i < S; ++i)
+                    f(base + j * W + i, s.w[0][i] * s.w[1][j], Vec<T, 2>(d[0][i], d[1][j]), IVec<2>(i, j));
         } else {
             for (int k = 0; k < S; ++k)
                 for (int j = 0; j < S; ++j) {
                     const T wjk = s.w[1][j] * s.w[2][k];
-                    for (int i = 0; i < S; ++i) {
-                        const std::size_t n = std::size_t(nb[bit[0][i] | bit[1][j] | bit[2][k]]) * nodes_per_block +
-                                              std::size_t(loc[0][i] + loc[1][j] + loc[2][k]);
-                        f(n, s.w[0][i] * wjk, Vec<T, 3>(d[0][i], d[1][j], d[2][k]), IVec<3>(i, j, k));
-                    }
+                    for (int i = 0; i < S; ++i)
+                        f(base + (k * W + j) * W + i, s.w[0][i] * wjk, Vec<T, 3>(d[0][i], d[1][j], d[2][k]),
+                          IVec<3>(i, j, k));
                 }
         }
     }

@@ -19,6 +19,14 @@ namespace matpoint {
 
 enum class KernelType { linear, quadratic, cubic };
 
+/// floor(x) as an int, without the library call that std::floor compiles to on baseline x86-64
+/// (no SSE4.1 rounding instruction): truncate, then step down for negative non-integers.
+template <class T>
+inline int floor_to_int(T x) {
+    const int i = static_cast<int>(x);
+    return i - (x < T(i));
+}
+
 /// Multi-linear (tent) kernel, support 2.
 struct LinearKernel {
     static constexpr int support = 2;
@@ -27,9 +35,14 @@ struct LinearKernel {
     /// D_p is not constant for this kernel: unused (mls == false).
     static constexpr double inertia_inverse = 0.0;
 
+    /// First node of the stencil of x (grid units).
+    template <class T>
+    static int base(T x) {
+        return floor_to_int(x);
+    }
     template <class T>
     static int weights(T x, std::array<T, 2>& w, std::array<T, 2>& dw) {
-        const int base = static_cast<int>(std::floor(x));
+        const int base = LinearKernel::base(x);
         const T fx = x - T(base);
         w = {T(1) - fx, fx};
         dw = {T(-1), T(1)};
@@ -45,8 +58,12 @@ struct QuadraticKernel {
     static constexpr double inertia_inverse = 4.0;
 
     template <class T>
+    static int base(T x) {
+        return floor_to_int(x - T(0.5));
+    }
+    template <class T>
     static int weights(T x, std::array<T, 3>& w, std::array<T, 3>& dw) {
-        const int base = static_cast<int>(std::floor(x - T(0.5)));
+        const int base = QuadraticKernel::base(x);
         const T fx = x - T(base);  // in [0.5, 1.5)
         const T a = T(1.5) - fx, b = fx - T(1), c = fx - T(0.5);
         w = {T(0.5) * a * a, T(0.75) - b * b, T(0.5) * c * c};
@@ -63,8 +80,12 @@ struct CubicKernel {
     static constexpr double inertia_inverse = 3.0;
 
     template <class T>
+    static int base(T x) {
+        return floor_to_int(x - T(1));
+    }
+    template <class T>
     static int weights(T x, std::array<T, 4>& w, std::array<T, 4>& dw) {
-        const int base = static_cast<int>(std::floor(x - T(1)));
+        const int base = CubicKernel::base(x);
         const T fx = x - T(base);  // in [1, 2): distances to the nodes fx, fx-1, fx-2, fx-3
         const T d0 = fx, d1 = fx - T(1), d2 = T(2) - fx, d3 = T(3) - fx;  // |x - x_i|
         const T e0 = T(2) - d0, e3 = T(2) - d3;

@@ -9,9 +9,11 @@
 /// tau = P F^T is the Kirchhoff stress [Pa]. For FLIP the force-free momentum goes to the old
 /// velocity array as well. The scatter runs block colour by block colour (sparse_grid.h): race-free
 /// without atomics, and bitwise identical for any thread count.
+#include <array>
 #include <variant>
 #include <vector>
 
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
 #include "matpoint/grid/sparse_grid.h"
@@ -49,7 +51,23 @@ void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<
     auto& mv_old = grid.old_velocity();
     const auto& blocks = grid.particle_blocks();
 
+    constexpr int WS = window_size<Kernel, dim>();
+    constexpr int W = window_width<Kernel>();
+    constexpr int S = Kernel::support;
+    // Each particle block accumulates into its dense window, which is then added to the grid:
+    // the per-node work is strided arithmetic, and the grid is written once per block.
+    struct Window {
+        std::array<T, WS> m;
+        std::array<Vec<T, dim>, WS> mv;
+        std::array<Vec<T, dim>, KeepOld ? WS : 1> mv_old;
+    };
+    tbb::enumerable_thread_specific<Window> windows;
+
     auto scatter_block = [&](std::size_t pb) {
+        Window& win = windows.local();
+        win.m.fill(T(0));
+        win.mv.fill(Vec<T, dim>::Zero());
+        if constexpr (KeepOld) win.mv_old.fill(Vec<T, dim>::Zero());
         for_each_material_run(p, materials, blocks[pb].begin, blocks[pb].end,
                               [&](const auto& model, const Material<T, dim>& material, std::uint32_t i0, std::uint32_t i1) {
             const T dt_over_rho = dt / material.density;  // V0 = m / rho
@@ -57,25 +75,51 @@ void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<
                 const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
                 const T mp = p.m[i];
                 const Vec<T, dim> mvp = mp * p.v[i];
+                const Mat<T, dim> Cp = p.C[i].template cast<T>();
                 // -dt V0 tau [N m s], the stress computed here, once per particle, never stored.
                 Mat<T, dim> stress;
                 if constexpr (std::decay_t<decltype(model)>::uses_F)
-                    stress = (-dt_over_rho * p.m[i]) * model.kirchhoff(p.F[i], p.J[i], p.C[i]);
+                    stress = (-dt_over_rho * mp) * model.kirchhoff(p.F[i], p.J[i], Cp);
                 else  // fluids: J only (F may not be stored at all)
-                    stress = (-dt_over_rho * p.m[i]) * model.kirchhoff(Mat<T, dim>::Identity(), p.J[i], p.C[i]);
+                    stress = (-dt_over_rho * mp) * model.kirchhoff(Mat<T, dim>::Identity(), p.J[i], Cp);
                 // Affine part acting on (x_i - x_p) / dx: (APIC m C + the MLS force term) dx.
-                Mat<T, dim> Q = apic ? Mat<T, dim>((mp * dx) * p.C[i]) : Mat<T, dim>::Zero();
+                Mat<T, dim> Q = apic ? Mat<T, dim>((mp * dx) * Cp) : Mat<T, dim>::Zero();
                 if constexpr (Kernel::mls) Q += (T(Kernel::inertia_inverse) * inv_dx) * stress;
-                grid.for_each_stencil_node(pb, s, [&](std::size_t n, T w, const Vec<T, dim>& offset, const IVec<dim>& o) {
-                    Vec<T, dim> dmv = mvp;
-                    for (int b = 0; b < dim; ++b) dmv += Q.col(b) * offset[b];
-                    dmv *= w;
-                    if constexpr (!Kernel::mls) dmv += stress * (s.weight_gradient(o) * inv_dx);
-                    mass[n] += w * mp;
-                    mv[n] += dmv;
-                    if constexpr (KeepOld) mv_old[n] += w * mvp;
-                });
+                if constexpr (Kernel::mls) {
+                    // Separable over the rows of the stencil (x fastest): with integer offsets o the
+                    // affine momentum is a + Q o, a = m v - Q frac, stepped by Q's columns.
+                    const int base = grid.window_index(pb, s);
+                    const Vec<T, dim> a = mvp - Q * s.frac;
+                    auto row = [&](int l, T wr, Vec<T, dim> value) {
+                        for (int c = 0; c < S; ++c) {
+                            const T w = s.w[0][c] * wr;
+                            win.m[l + c] += w * mp;
+                            win.mv[l + c] += w * value;
+                            if constexpr (KeepOld) win.mv_old[l + c] += w * mvp;
+                            value += Q.col(0);
+                        }
+                    };
+                    if constexpr (dim == 2) {
+                        for (int j = 0; j < S; ++j) row(base + j * W, s.w[1][j], a + T(j) * Q.col(1));
+                    } else {
+                        for (int k = 0; k < S; ++k)
+                            for (int j = 0; j < S; ++j)
+                                row(base + (k * W + j) * W, s.w[1][j] * s.w[2][k], a + T(j) * Q.col(1) + T(k) * Q.col(2));
+                    }
+                } else {
+                    grid.for_each_window_stencil_node(pb, s, [&](int l, T w, const Vec<T, dim>& offset, const IVec<dim>& o) {
+                        const Vec<T, dim> dmv = w * (mvp + Q * offset) + stress * (s.weight_gradient(o) * inv_dx);
+                        win.m[l] += w * mp;
+                        win.mv[l] += dmv;
+                        if constexpr (KeepOld) win.mv_old[l] += w * mvp;
+                    });
+                }
             }
+        });
+        grid.template for_each_window_node<Kernel>(pb, [&](int l, std::size_t n) {
+            mass[n] += win.m[l];
+            mv[n] += win.mv[l];
+            if constexpr (KeepOld) mv_old[n] += win.mv_old[l];
         });
     };
 
