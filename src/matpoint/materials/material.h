@@ -7,11 +7,13 @@
 /// covered by the model tests in tests/materials/test_models.cpp.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <variant>
 
 #include "matpoint/core/json_reader.h"
 #include "matpoint/materials/fixed_corotated.h"
+#include "matpoint/materials/incompressible_fluid.h"
 #include "matpoint/materials/neo_hookean.h"
 #include "matpoint/materials/st_venant_kirchhoff.h"
 #include "matpoint/materials/volumetric_fluid.h"
@@ -26,7 +28,7 @@ struct ModelList {
 };
 
 /// Registration: one entry per constitutive model.
-using AllModels = ModelList<VolumetricFluid, NeoHookean, FixedCorotated, StVenantKirchhoff>;
+using AllModels = ModelList<VolumetricFluid, NeoHookean, FixedCorotated, StVenantKirchhoff, IncompressibleFluid>;
 
 template <class T, int dim>
 using ModelVariant = typename AllModels::template Variant<T, dim>;
@@ -56,6 +58,22 @@ struct Material {
         return std::visit([](const auto& m) { return std::decay_t<decltype(m)>::requires_positive_J; }, model);
     }
 
+    /// Solved by pressure projection on the MAC grid (incompressible_fluid), not by MPM.
+    bool projection() const {
+        return std::visit([](const auto& m) { return is_projection_model<std::decay_t<decltype(m)>>(); }, model);
+    }
+    /// Dynamic viscosity [Pa s] of a fluid model, 0 for solids.
+    T dynamic_viscosity() const {
+        return std::visit(
+            [](const auto& m) {
+                if constexpr (requires { m.viscosity; })
+                    return T(m.viscosity);
+                else
+                    return T(0);
+            },
+            model);
+    }
+
     /// Wave speed at rest [m/s]: sqrt((lambda + 2 mu) / rho) for solids, sqrt(kappa / rho) for fluids.
     T wave_speed() const {
         return std::visit([&](const auto& m) { return m.wave_speed(density); }, model);
@@ -66,7 +84,8 @@ struct Material {
     T stable_dt(T dx, T cfl) const {
         return std::visit(
             [&](const auto& m) {
-                T dt = cfl * dx / m.wave_speed(density);
+                const T c = m.wave_speed(density);
+                T dt = c > T(0) ? cfl * dx / c : std::numeric_limits<T>::infinity();
                 const T nu = m.kinematic_viscosity(density);
                 if (nu > T(0)) dt = std::min(dt, dx * dx / (T(2 * dim) * nu));
                 return dt;

@@ -144,6 +144,18 @@ void absolute_mesh_path(nlohmann::json& shape, const std::string& scene_file) {
     shape["path"] = fs::absolute(rel.is_absolute() ? rel : fs::path(scene_file).parent_path() / rel).lexically_normal().string();
 }
 
+/// With solver.fluid = "projection", a volumetric_fluid material runs as an incompressible_fluid
+/// of the same density and viscosity (its bulk modulus is not needed).
+template <class T, int dim>
+Material<T, dim> as_solved(Material<T, dim> m, bool projection) {
+    if (projection && std::holds_alternative<VolumetricFluid<T, dim>>(m.model)) {
+        typename IncompressibleFluid<T, dim>::Params p;
+        p.viscosity = double(std::get<VolumetricFluid<T, dim>>(m.model).viscosity);
+        m.model = IncompressibleFluid<T, dim>(p);
+    }
+    return m;
+}
+
 /// Named materials: <scene dir>/materials/NAME.json first, then material_search_dir()/NAME.json.
 std::string find_material_file(const std::string& scene_file, const std::string& name) {
     const fs::path local = fs::path(scene_file).parent_path() / "materials" / (name + ".json");
@@ -206,6 +218,8 @@ LoadedScene<dim, T> build(json scene, const std::string& file) {
 
     // ---- solver -------------------------------------------------------------------------------
     SolverSettings solver;
+    bool projection_solver = false;  // solver.fluid = "projection": every volumetric_fluid runs projected
+    std::string cfl_pointer = "/solver/cfl";
     if (root.has("solver")) {
         JsonReader s = root.object("solver");
         const std::string transfer = s.choice("transfer", {"pic", "flip", "apic"}, "apic");
@@ -218,7 +232,13 @@ LoadedScene<dim, T> build(json scene, const std::string& file) {
                         : kernel == "cubic" ? KernelType::cubic
                                             : KernelType::quadratic;
         solver.cfl = s.positive_or("cfl", 0.4);
-        if (solver.cfl > 1) s.fail("cfl", "must be at most 1 for explicit MPM, got " + format_number(solver.cfl));
+        if (solver.cfl > 5) s.fail("cfl", "must be at most 5, got " + format_number(solver.cfl));
+        cfl_pointer = s.pointer_of("cfl");
+        projection_solver = s.choice("fluid", {"mpm", "projection"}, "mpm") == "projection";
+        const std::string advection = s.choice("advection", {"euler", "rk2", "rk4"}, "rk2");
+        solver.advection = advection == "euler" ? Advection::euler : advection == "rk4" ? Advection::rk4 : Advection::rk2;
+        solver.pressure_tolerance = s.positive_or("pressure_tolerance", 1e-6);
+        solver.volume_correction = s.positive_or("volume_correction", 0.5, true);
         solver.dt_max = s.positive_or("dt_max", 1e-3);
         solver.fixed_dt = s.positive_or("dt", 0.0, true);
         s.choice("precision", {"double", "float"}, "double");  // chosen in load_scene_json
@@ -234,6 +254,10 @@ LoadedScene<dim, T> build(json scene, const std::string& file) {
                           {"cfl", solver.cfl},
                           {"dt_max", solver.dt_max}};
     if (solver.fixed_dt > 0) resolved["solver"]["dt"] = solver.fixed_dt;
+    resolved["solver"]["fluid"] = projection_solver ? "projection" : "mpm";
+    resolved["solver"]["advection"] = to_string(solver.advection);
+    resolved["solver"]["pressure_tolerance"] = solver.pressure_tolerance;
+    resolved["solver"]["volume_correction"] = solver.volume_correction;
     resolved["solver"]["precision"] = std::is_same_v<T, float> ? "float" : "double";
 
     Domain<T, dim> sim_domain;
@@ -273,7 +297,7 @@ LoadedScene<dim, T> build(json scene, const std::string& file) {
                 mat = it->second;
             } else {
                 JsonReader mr(material_json, path);
-                mat = sim.add_material(read_material<T, dim>(mr, mname));
+                mat = sim.add_material(as_solved<T, dim>(read_material<T, dim>(mr, mname), projection_solver));
                 material_index[mname] = mat;
             }
         } else if (mj.is_object()) {
@@ -281,7 +305,7 @@ LoadedScene<dim, T> build(json scene, const std::string& file) {
             std::string mname = mj.contains("name") && mj["name"].is_string() ? mj["name"].get<std::string>() : name;
             while (material_index.count(mname)) mname += "_";
             JsonReader mr(mj, file, b.pointer_of("material"));
-            mat = sim.add_material(read_material<T, dim>(mr, mname));
+            mat = sim.add_material(as_solved<T, dim>(read_material<T, dim>(mr, mname), projection_solver));
             material_index[mname] = mat;
         } else {
             b.fail("material", "expected a material name or an object, got " + mj.dump());
@@ -348,7 +372,7 @@ LoadedScene<dim, T> build(json scene, const std::string& file) {
         double kappa = 0;
         Vec<double, dim> up = Vec<double, dim>::Zero();
         double top = 0;
-        if (initial == "hydrostatic") {
+        if (initial == "hydrostatic" && !material.projection()) {  // incompressible: J = 1 at any depth
             if (!std::holds_alternative<VolumetricFluid<T, dim>>(material.model))
                 b.fail("initial_state", "\"hydrostatic\" needs a volumetric_fluid material, body \"" + name +
                                             "\" is " + material.model_name());
@@ -384,6 +408,14 @@ LoadedScene<dim, T> build(json scene, const std::string& file) {
                                       T(J), mat, body);
         }
     }
+    // The projection path runs a scene whose bodies are all incompressible fluids.
+    int projected = 0;
+    for (const BodyInfo& b : sim.bodies()) projected += sim.materials()[std::size_t(b.material)].projection();
+    if (projected > 0 && projected < int(sim.bodies().size()))
+        root.fail("bodies", "incompressible_fluid (projection) bodies cannot share a scene with MPM bodies yet: "
+                            "use volumetric_fluid for the fluid, or make every body a projection fluid");
+    if (projected == 0 && solver.cfl > 1)
+        throw InputError(file + ": " + cfl_pointer + ": must be at most 1 for explicit MPM, got " + format_number(solver.cfl));
     // ---- colliders ----------------------------------------------------------------------------
     if (root.has("colliders")) {
         std::vector<JsonReader> colliders = root.object_array("colliders");

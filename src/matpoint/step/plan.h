@@ -15,6 +15,10 @@ enum class Transfer { pic, flip, apic };
 /// (inward n); slip and separate apply Coulomb friction to the tangential part.
 enum class BoundaryMode { sticky, slip, separate };
 
+/// How projection-fluid particles move through the grid velocity.
+enum class Advection { euler, rk2, rk4 };
+
+inline const char* to_string(Advection a) { return a == Advection::euler ? "euler" : a == Advection::rk2 ? "rk2" : "rk4"; }
 inline const char* to_string(Transfer t) { return t == Transfer::pic ? "pic" : t == Transfer::flip ? "flip" : "apic"; }
 inline const char* to_string(BoundaryMode b) {
     return b == BoundaryMode::sticky ? "sticky" : b == BoundaryMode::slip ? "slip" : "separate";
@@ -27,6 +31,13 @@ struct SolverSettings {
     double cfl = 0.4;
     double dt_max = 1e-3;
     double fixed_dt = 0;  ///< > 0: `solver.dt`, forces this step
+    // Projection fluids (incompressible_fluid):
+    Advection advection = Advection::rk2;
+    double pressure_tolerance = 1e-6;  ///< relative divergence max |div u| dx / max |u|
+    int pressure_max_iterations = 2000;
+    /// Volume correction strength beta: cells denser than rest get the divergence target
+    /// beta (rho / rho0 - 1) / dt (0: off).
+    double volume_correction = 0.5;
 };
 
 template <class T, int dim>
@@ -46,6 +57,10 @@ struct StepPlan {
     Vec<T, dim> gravity = Vec<T, dim>::Zero();
     bool apply_gravity = false;
     bool keep_old_velocity = false;  ///< FLIP needs the grid velocity before forces
+    /// Every body is an incompressible_fluid: the step runs on the MAC grid (P2G to faces,
+    /// gravity, viscosity, pressure projection, G2P, advection) instead of MPM.
+    bool projection = false;
+    bool viscosity = false;  ///< some projection fluid has viscosity > 0: the implicit solve runs
     Domain<T, dim> domain;
 };
 

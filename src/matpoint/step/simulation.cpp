@@ -8,6 +8,12 @@
 #include "matpoint/core/errors.h"
 #include "matpoint/core/format.h"
 #include "matpoint/g2p/grid_to_particles.h"
+#include "matpoint/g2p/mac_to_particles.h"
+#include "matpoint/grid_update/mac_update.h"
+#include "matpoint/grid_update/pressure_projection.h"
+#include "matpoint/grid_update/viscosity.h"
+#include "matpoint/p2g/particles_to_mac.h"
+#include "matpoint/particle_update/advect_particles.h"
 #include "matpoint/grid_update/grid_update.h"
 #include "matpoint/p2g/particles_to_grid.h"
 #include "matpoint/particle_update/update_particles.h"
@@ -27,7 +33,7 @@ struct StageTimer {
 template <class T, int dim>
 Simulation<T, dim>::Simulation(const Domain<T, dim>& domain, T dx, const Vec<T, dim>& gravity,
                                const SolverSettings& solver)
-    : m_dx(dx), m_solver(solver), m_grid(domain.min, dx) {
+    : m_dx(dx), m_solver(solver), m_grid(domain.min, dx), m_mac(domain.min, domain.max, dx) {
     m_plan.kernel = solver.kernel;
     m_plan.transfer = solver.transfer;
     m_plan.flip_ratio = T(solver.flip_ratio);
@@ -70,6 +76,11 @@ T Simulation<T, dim>::next_dt(T t_end) const {
 
 template <class T, int dim>
 void Simulation<T, dim>::advance_one_step(T dt) {
+    if (!m_prepared) prepare();
+    if (m_plan.projection) {
+        advance_projection(dt);
+        return;
+    }
     transfer_to_grid(dt);                                                           // (1) P2G
     update_grid(dt);                                                                // (2) grid update
     transfer_to_particles();                                                        // (3) G2P
@@ -122,6 +133,27 @@ bool Simulation<T, dim>::stores_F() const {
 template <class T, int dim>
 void Simulation<T, dim>::prepare() {
     m_prepared = true;
+    int projection_materials = 0, used = 0;
+    std::vector<char> in_use(m_materials.size(), 0);
+    for (const BodyInfo& b : m_bodies) in_use[std::size_t(b.material)] = 1;
+    for (std::size_t k = 0; k < m_materials.size(); ++k) {
+        if (!in_use[k]) continue;
+        ++used;
+        const Material<T, dim>& m = m_materials[k];
+        if (!m.projection()) continue;
+        if (projection_materials > 0 && m.density != m_fluid_density)
+            throw SimulationError("projection fluids of different densities in one scene are not supported (\"" +
+                                  m.name + "\": " + format_number(double(m.density)) + " kg/m^3)");
+        m_fluid_density = m.density;
+        m_fluid_viscosity = std::max(m_fluid_viscosity, m.dynamic_viscosity());
+        ++projection_materials;
+    }
+    if (projection_materials > 0 && projection_materials < used)
+        throw SimulationError(
+            "a scene mixes incompressible_fluid (projection) bodies with MPM bodies: not supported yet; "
+            "run every fluid as volumetric_fluid, or every body as a projection fluid");
+    m_plan.projection = projection_materials > 0;
+    m_plan.viscosity = m_fluid_viscosity > T(0);
     if (!stores_F()) {
         m_particles.F.clear();
         m_particles.F.shrink_to_fit();
@@ -156,6 +188,94 @@ void Simulation<T, dim>::transfer_to_particles() {
     dispatch_kernel(m_plan.kernel, [&](auto kernel) {
         grid_to_particles<decltype(kernel)>(m_grid, m_plan, m_particles);
     });
+}
+
+template <class T, int dim>
+void Simulation<T, dim>::advance_projection(T dt) {
+    auto& p = m_particles;
+    const double t = double(m_time);
+    ProjectionStats stats;
+    std::int64_t failed = -1;
+    dispatch_kernel(m_plan.kernel, [&](auto kernel) {
+        using Kernel = decltype(kernel);
+        {
+            StageTimer timer(m_times.sort);
+            m_mac.rebuild(p.x, Kernel::support);  // sparse: only cells near the fluid
+            label_cells(m_mac, m_colliders, t + double(dt));
+        }
+        {
+            StageTimer timer(m_times.p2g);  // (1)
+            particles_to_mac<Kernel>(p, m_plan, m_mac);
+        }
+        {
+            StageTimer timer(m_times.grid);  // (2)
+            std::array<std::vector<std::uint8_t>, dim> known;
+            auto mark_known = [&](bool need_weight) {
+                for (int a = 0; a < dim; ++a) {
+                    known[a].assign(m_mac.size(), 0);
+                    for (std::size_t i = 0; i < m_mac.size(); ++i) {
+                        const FaceKind k = m_mac.kind[a][i];
+                        known[a][i] = k == FaceKind::wall || (k == FaceKind::fluid && (!need_weight || m_mac.weight[a][i] > T(0)));
+                    }
+                }
+            };
+            set_wall_velocities(m_mac, m_colliders, t + double(dt));
+            mark_known(true);
+            extrapolate_velocities(m_mac, known, Kernel::support + 1);
+            if (m_plan.transfer == Transfer::flip) m_mac.u_old = m_mac.u;
+            if (m_plan.apply_gravity) apply_mac_gravity(m_mac, m_plan.gravity, dt);
+            if (m_plan.viscosity) {
+                const SolveReport v = apply_viscosity(m_mac, m_fluid_viscosity / m_fluid_density, dt,
+                                                      m_plan.domain.boundary == BoundaryMode::sticky,
+                                                      m_solver.pressure_tolerance);
+                stats.viscosity_iterations = v.iterations;
+            }
+            std::vector<T> source;
+            if (m_solver.volume_correction > 0) {
+                const std::vector<T> rho = cell_densities<Kernel>(m_mac, p);
+                source.assign(m_mac.size(), T(0));
+                const T beta = T(m_solver.volume_correction);
+                for (std::size_t i = 0; i < m_mac.size(); ++i)
+                    if (m_mac.label[i] == CellLabel::fluid)
+                        source[i] = beta * std::max(T(0), rho[i] / m_fluid_density - T(1)) / dt;
+            }
+            const SolveReport r = project_pressure(m_mac, m_fluid_density, dt, source, m_solver.pressure_tolerance,
+                                                   m_solver.pressure_max_iterations);
+            stats.pressure_iterations = r.iterations;
+            stats.pressure_residual = r.residual;
+            mark_known(false);
+            extrapolate_velocities(m_mac, known, Kernel::support + 1);
+        }
+        {
+            StageTimer timer(m_times.g2p);  // (3)
+            mac_to_particles<Kernel>(m_mac, m_plan, p);
+        }
+        StageTimer timer(m_times.particles);  // (4)
+        failed = advect_particles(p, m_mac, m_plan.domain, m_colliders, m_solver.advection, t, dt, m_max_speed);
+    });
+    m_projection_last = stats;
+    m_projection_worst.merge(stats);
+    m_time += dt;
+    ++m_step;
+    if (failed >= 0) {
+        const std::size_t i = std::size_t(failed);
+        const BodyInfo& b = m_bodies[std::size_t(p.body[i])];
+        throw SimulationError("step " + std::to_string(m_step) + ", t=" + format_number(double(m_time)) +
+                              " s, particle " + std::to_string(p.id[i]) + " (body \"" + b.name +
+                              "\", incompressible_fluid): |v| = " + format_number(double(p.v[i].norm())));
+    }
+}
+
+template <class T, int dim>
+double Simulation<T, dim>::fluid_volume() const {
+    MacGrid<T, dim> mac(m_plan.domain.min, m_plan.domain.max, m_dx);
+    double v = 0;
+    dispatch_kernel(m_plan.kernel, [&](auto kernel) {
+        using Kernel = decltype(kernel);
+        mac.rebuild(m_particles.x, Kernel::support);
+        v = matpoint::fluid_volume(mac, cell_densities<Kernel>(mac, m_particles), m_fluid_density);
+    });
+    return v;
 }
 
 template <class T, int dim>

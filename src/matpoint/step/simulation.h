@@ -1,11 +1,13 @@
 #pragma once
 /// The simulation state and its time stepping: one explicit MPM step as the data flow
 /// particles -> P2G -> grid update -> G2P -> particle update, and the adaptive time step.
+#include <algorithm>
 #include <string>
 #include <vector>
 
 #include "matpoint/colliders/collider.h"
 #include "matpoint/core/types.h"
+#include "matpoint/grid/mac_grid.h"
 #include "matpoint/grid/sparse_grid.h"
 #include "matpoint/materials/material.h"
 #include "matpoint/particles/particle_set.h"
@@ -32,6 +34,19 @@ struct StageTimes {
     double g2p = 0;
     double particles = 0;  ///< particle update
     double total() const { return sort + p2g + grid + g2p + particles; }
+};
+
+/// What the projection-fluid solves did: the last step, and the worst step since the last
+/// reset (the stats.csv row of a frame).
+struct ProjectionStats {
+    int pressure_iterations = 0;
+    double pressure_residual = 0;  ///< relative divergence max |div u| dx / max |u| after the solve
+    int viscosity_iterations = 0;
+    void merge(const ProjectionStats& s) {
+        pressure_iterations = std::max(pressure_iterations, s.pressure_iterations);
+        pressure_residual = std::max(pressure_residual, s.pressure_residual);
+        viscosity_iterations = std::max(viscosity_iterations, s.viscosity_iterations);
+    }
 };
 
 /// Particle totals: mass [kg], momentum [kg m/s], kinetic energy [J], angular momentum about the
@@ -106,7 +121,24 @@ public:
     void transfer_to_grid(T dt);
     void transfer_to_particles();
 
+    // ---- projection fluids ----------------------------------------------------------------
+    /// Whether the step runs on the MAC grid (every body an incompressible_fluid).
+    bool projection() const { return m_plan.projection; }
+    const MacGrid<T, dim>& mac() const { return m_mac; }
+    const ProjectionStats& last_projection() const { return m_projection_last; }
+    /// Worst solve since the last call (then reset).
+    ProjectionStats take_projection_stats() {
+        const ProjectionStats s = m_projection_worst;
+        m_projection_worst = {};
+        return s;
+    }
+    /// Fluid volume [m^dim] of the particles now: sum over cells of min(1, rho_c / rho0) dx^dim
+    /// (grid_update/mac_update.h).
+    double fluid_volume() const;
+
 private:
+    /// The projection-fluid step on the MAC grid.
+    void advance_projection(T dt);
     /// (2) Grid update: velocities, gravity, walls, colliders.
     void update_grid(T dt);
 
@@ -118,9 +150,13 @@ private:
     std::vector<BodyInfo> m_bodies;
     std::vector<Collider<dim>> m_colliders;
     SparseGrid<T, dim> m_grid;
+    MacGrid<T, dim> m_mac;
+    T m_fluid_density = T(1000), m_fluid_viscosity = T(0);
+    ProjectionStats m_projection_last, m_projection_worst;
     StageTimes m_times;
     bool m_prepared = false;
-    /// Once, before the first transfer: drop F when no material uses it.
+    /// Once, before the first transfer: drop F when no material uses it; choose MPM or the
+    /// projection path.
     void prepare();
     T m_time = T(0);
     long m_step = 0;

@@ -1,0 +1,253 @@
+#pragma once
+/// (2) Pressure projection on the MAC grid [Bridson 2015, ch. 5]: the pressure p on the fluid
+/// cells that makes the face velocities divergence-free (or match a divergence target s),
+/// with free-surface cells (air) at p = 0 and solid faces keeping u.n = u_solid.n.
+///
+/// With q = dt p / (rho dx) [m/s], a face between cells i and j changes by u -= q_j - q_i (upper
+/// minus lower), and for each fluid cell i
+///   n_i q_i - sum_{fluid neighbours j} q_j = dx (s_i - div_i),
+/// n_i the number of non-solid neighbours (fluid or air). The matrix is symmetric positive
+/// definite as soon as one fluid cell touches air; a closed box full of fluid (no air) has the
+/// constant null space: the right-hand side is made mean-free and the first fluid cell pinned at
+/// q = 0, which leaves the solution unique and every other equation exact.
+///
+/// Preconditioned CG with modified incomplete Cholesky MIC(0) (tau = 0.97, safety sigma = 0.25),
+/// in the cells' storage order (Morton): IC needs only a fixed order, not the lexicographic one.
+/// Stops when max_i |r_i| <= tolerance * max |u| over the fluid faces: r_i is dx times the
+/// remaining divergence, so this is the relative divergence max |div u| dx / max |u|.
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "matpoint/grid/mac_grid.h"
+
+namespace matpoint {
+
+struct SolveReport {
+    int iterations = 0;
+    double residual = 0;  ///< max |r| / scale at the end (the relative divergence)
+    bool converged = true;
+};
+
+/// The fluid-cell Poisson matrix: unknown k <-> cell index, the unknown neighbours of each
+/// unknown and its diagonal n_k.
+struct PoissonSystem {
+    std::vector<std::int32_t> cell;        ///< cell index of unknown k
+    std::vector<std::int32_t> unknown;     ///< unknown of each cell, -1 if none
+    std::vector<std::int32_t> neighbours;  ///< 2 dim per unknown, -1 where none
+    std::vector<double> diag;
+    int width = 0;  ///< 2 dim
+    bool pinned = false;
+
+    void multiply(const std::vector<double>& x, std::vector<double>& y) const {
+        for (std::size_t k = 0; k < cell.size(); ++k) {
+            double s = diag[k] * x[k];
+            for (int n = 0; n < width; ++n) {
+                const std::int32_t j = neighbours[k * std::size_t(width) + std::size_t(n)];
+                if (j >= 0) s -= x[std::size_t(j)];
+            }
+            y[k] = s;
+        }
+    }
+};
+
+/// The Poisson system of the fluid cells of mac.
+template <class T, int dim>
+PoissonSystem poisson_system(const MacGrid<T, dim>& mac) {
+    PoissonSystem P;
+    P.width = 2 * dim;
+    P.unknown.assign(mac.size(), -1);
+    for (std::size_t i = 0; i < mac.size(); ++i)
+        if (mac.label[i] == CellLabel::fluid) {
+            P.unknown[i] = std::int32_t(P.cell.size());
+            P.cell.push_back(std::int32_t(i));
+        }
+    const std::size_t n = P.cell.size();
+    P.neighbours.assign(n * std::size_t(P.width), -1);
+    P.diag.assign(n, 0.0);
+    bool touches_air = false;
+    for (std::size_t k = 0; k < n; ++k) {
+        const std::size_t i = std::size_t(P.cell[k]);
+        for (int a = 0; a < dim; ++a)
+            for (int s = 0; s < 2; ++s) {
+                const std::int32_t j = mac.neighbour(i, a, s);
+                IVec<dim> g = mac.coords(i);
+                g[a] += s ? 1 : -1;
+                const CellLabel l = mac.label_or_default(j, g);
+                if (l == CellLabel::solid) continue;
+                P.diag[k] += 1.0;
+                if (l == CellLabel::fluid)
+                    P.neighbours[k * std::size_t(P.width) + std::size_t(2 * a + s)] = P.unknown[std::size_t(j)];
+                else
+                    touches_air = true;
+            }
+    }
+    if (!touches_air && n > 0) {
+        // Pin unknown 0 (q = 0): its neighbours see it as a Dirichlet cell.
+        P.pinned = true;
+        for (std::size_t k = 0; k < n; ++k)
+            for (int m = 0; m < P.width; ++m) {
+                std::int32_t& j = P.neighbours[k * std::size_t(P.width) + std::size_t(m)];
+                if (j == 0 || (k == 0 && j >= 0)) j = -1;
+            }
+    }
+    return P;
+}
+
+/// MIC(0) factor: precon_k = 1 / sqrt(e_k) [Bridson 2015, fig. 5.7], for any fixed order.
+inline std::vector<double> mic0_factor(const PoissonSystem& P, double tau = 0.97, double sigma = 0.25) {
+    const std::size_t n = P.cell.size();
+    std::vector<double> precon(n, 0.0);
+    for (std::size_t k = 0; k < n; ++k) {
+        double e = P.diag[k];
+        for (int m = 0; m < P.width; ++m) {
+            const std::int32_t j = P.neighbours[k * std::size_t(P.width) + std::size_t(m)];
+            if (j < 0 || std::size_t(j) >= k) continue;
+            const double pj2 = precon[std::size_t(j)] * precon[std::size_t(j)];
+            // A_kj = -1: (A_kj precon_j)^2, and the modification from j's other later neighbours.
+            int later = 0;
+            for (int l = 0; l < P.width; ++l) {
+                const std::int32_t o = P.neighbours[std::size_t(j) * std::size_t(P.width) + std::size_t(l)];
+                if (o >= 0 && o > j && std::size_t(o) != k) ++later;
+            }
+            e -= pj2 + tau * pj2 * double(later);
+        }
+        if (e < sigma * P.diag[k]) e = P.diag[k];
+        precon[k] = 1.0 / std::sqrt(e);
+    }
+    return precon;
+}
+
+/// z = M^-1 r with M = (L)(L^T) from mic0_factor.
+inline void mic0_apply(const PoissonSystem& P, const std::vector<double>& precon, const std::vector<double>& r,
+                       std::vector<double>& z) {
+    const std::size_t n = P.cell.size();
+    std::vector<double>& q = z;  // forward pass in place
+    for (std::size_t k = 0; k < n; ++k) {
+        double t = r[k];
+        for (int m = 0; m < P.width; ++m) {
+            const std::int32_t j = P.neighbours[k * std::size_t(P.width) + std::size_t(m)];
+            if (j >= 0 && std::size_t(j) < k) t += precon[std::size_t(j)] * q[std::size_t(j)];
+        }
+        q[k] = t * precon[k];
+    }
+    for (std::size_t k = n; k-- > 0;) {
+        double t = q[k];
+        for (int m = 0; m < P.width; ++m) {
+            const std::int32_t j = P.neighbours[k * std::size_t(P.width) + std::size_t(m)];
+            if (j >= 0 && std::size_t(j) > k) t += precon[k] * z[std::size_t(j)];
+        }
+        z[k] = t * precon[k];
+    }
+}
+
+/// Solves P x = b by MIC(0)-preconditioned CG until max |r| <= tolerance * scale.
+inline SolveReport solve_poisson(const PoissonSystem& P, const std::vector<double>& b, std::vector<double>& x,
+                                 double tolerance, double scale, int max_iterations) {
+    const std::size_t n = b.size();
+    SolveReport rep;
+    x.assign(n, 0.0);
+    if (n == 0) return rep;
+    auto max_abs = [](const std::vector<double>& v) {
+        double m = 0;
+        for (double e : v) m = std::max(m, std::abs(e));
+        return m;
+    };
+    auto dot = [](const std::vector<double>& u, const std::vector<double>& v) {
+        double s = 0;
+        for (std::size_t i = 0; i < u.size(); ++i) s += u[i] * v[i];
+        return s;
+    };
+    const double target = tolerance * std::max(scale, 1e-300);
+    std::vector<double> r = b, z(n), s(n), As(n);
+    const std::vector<double> precon = mic0_factor(P);
+    double rmax = max_abs(r);
+    if (rmax <= target) {
+        rep.residual = rmax / std::max(scale, 1e-300);
+        return rep;
+    }
+    mic0_apply(P, precon, r, z);
+    s = z;
+    double rho = dot(z, r);
+    for (int it = 1; it <= max_iterations; ++it) {
+        P.multiply(s, As);
+        const double alpha = rho / dot(s, As);
+        for (std::size_t k = 0; k < n; ++k) x[k] += alpha * s[k], r[k] -= alpha * As[k];
+        rep.iterations = it;
+        rmax = max_abs(r);
+        if (rmax <= target) break;
+        mic0_apply(P, precon, r, z);
+        const double rho_new = dot(z, r);
+        const double beta = rho_new / rho;
+        rho = rho_new;
+        for (std::size_t k = 0; k < n; ++k) s[k] = z[k] + beta * s[k];
+    }
+    rep.residual = rmax / std::max(scale, 1e-300);
+    rep.converged = rmax <= target;
+    return rep;
+}
+
+/// Discrete divergence of cell i [1/s] (sum over axes of upper minus lower face velocity, / dx).
+template <class T, int dim>
+double cell_divergence(const MacGrid<T, dim>& mac, std::size_t i) {
+    double d = 0;
+    for (int a = 0; a < dim; ++a) {
+        const std::int32_t up = mac.neighbour(i, a, 1);
+        const double u_up = up >= 0 ? double(mac.u[a][std::size_t(up)]) : 0.0;
+        d += u_up - double(mac.u[a][i]);
+    }
+    return d / double(mac.dx());
+}
+
+/// Largest |u| over the fluid faces [m/s].
+template <class T, int dim>
+double max_fluid_face_speed(const MacGrid<T, dim>& mac) {
+    double m = 0;
+    for (int a = 0; a < dim; ++a)
+        for (std::size_t i = 0; i < mac.size(); ++i)
+            if (mac.kind[a][i] == FaceKind::fluid) m = std::max(m, std::abs(double(mac.u[a][i])));
+    return m;
+}
+
+/// Projects the fluid face velocities: afterwards div u = source (per cell, [1/s]; empty: 0) on
+/// the fluid cells to the tolerance. Writes mac.pressure [Pa] (rho: the fluid density).
+template <class T, int dim>
+SolveReport project_pressure(MacGrid<T, dim>& mac, T rho, T dt, const std::vector<T>& source, double tolerance,
+                             int max_iterations = 2000) {
+    const PoissonSystem P = poisson_system(mac);
+    const std::size_t n = P.cell.size();
+    const double dx = double(mac.dx());
+    std::vector<double> b(n);
+    for (std::size_t k = 0; k < n; ++k) {
+        const std::size_t i = std::size_t(P.cell[k]);
+        const double s = source.empty() ? 0.0 : double(source[i]);
+        b[k] = dx * (s - cell_divergence(mac, i));
+    }
+    if (P.pinned) {
+        double mean = 0;
+        for (double e : b) mean += e;
+        mean /= double(n);
+        for (double& e : b) e -= mean;
+        b[0] = 0;  // the pinned cell: decoupled, q = 0
+    }
+    std::vector<double> q;
+    const SolveReport rep = solve_poisson(P, b, q, tolerance, max_fluid_face_speed(mac), max_iterations);
+
+    auto q_of = [&](std::int32_t cell) {
+        if (cell < 0) return 0.0;
+        const std::int32_t k = P.unknown[std::size_t(cell)];
+        return k >= 0 ? q[std::size_t(k)] : 0.0;
+    };
+    for (int a = 0; a < dim; ++a)
+        for (std::size_t i = 0; i < mac.size(); ++i) {
+            if (mac.kind[a][i] != FaceKind::fluid) continue;
+            const std::int32_t lo = mac.neighbour(i, a, 0);
+            mac.u[a][i] -= T(q_of(std::int32_t(i)) - q_of(lo));
+        }
+    const double to_pressure = double(rho) * dx / double(dt);
+    for (std::size_t i = 0; i < mac.size(); ++i) mac.pressure[i] = T(q_of(std::int32_t(i)) * to_pressure);
+    return rep;
+}
+
+}  // namespace matpoint
