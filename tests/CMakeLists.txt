@@ -7,6 +7,7 @@ add_executable(matpoint_tests
   materials/test_models.cpp
   p2g/test_particles_to_grid.cpp
   step/test_simulation.cpp
+  step/test_projection.cpp
   scene/test_scene_loader.cpp
   geometry/test_mesh.cpp
   colliders/test_collider.cpp

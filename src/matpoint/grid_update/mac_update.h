@@ -98,23 +98,64 @@ void extrapolate_velocities(MacGrid<T, dim>& mac, Known& known, int layers) {
     }
 }
 
-/// Fluid density at the cell centres from the particle masses with the transfer kernel,
-/// rho_c = sum_p w_cp m_p / dx^dim [kg/m^3], for every active cell.
-template <class Kernel, class T, int dim>
+/// Cumulative integral F(s) = int_{-inf}^{s} N(x) dx of the quadratic B-spline N: the density a
+/// cell centre sees (as a fraction of rest) when liquid fills everything below a flat surface at
+/// signed distance s [cells] from it.
+inline double quadratic_bspline_cdf(double s) {
+    if (s <= -1.5) return 0.0;
+    if (s <= -0.5) return (1.5 + s) * (1.5 + s) * (1.5 + s) / 6.0;
+    if (s <= 0.5) return 1.0 / 6.0 + 0.75 * (s + 0.5) - (s * s * s + 0.125) / 3.0;
+    if (s < 1.5) return 1.0 - (1.5 - s) * (1.5 - s) * (1.5 - s) / 6.0;
+    return 1.0;
+}
+
+/// Fluid density at the cell centres from the particle masses with the quadratic B-spline,
+/// rho_c = sum_p w_cp m_p / dx^dim / W_c [kg/m^3], for every active cell. W_c is the part of the
+/// kernel inside the domain, prod_a (F(d_lo) + F(d_hi) - 1) with d the distances [cells] from the
+/// centre to the two walls of axis a: without it a full cell next to a wall would read 1/6 light
+/// (a Shepard correction for the walls; colliders are not corrected).
+template <class T, int dim>
 std::vector<T> cell_densities(const MacGrid<T, dim>& mac, const ParticleSet<T, dim>& p) {
     std::vector<T> rho(mac.size(), T(0));
     T cell_volume = T(1);
     for (int a = 0; a < dim; ++a) cell_volume *= mac.dx();
     for (std::size_t i = 0; i < p.size(); ++i) {
         const Vec<T, dim> q = (p.x[i] - mac.domain_min()) / mac.dx() - Vec<T, dim>::Constant(T(0.5));
-        const Stencil<Kernel, T, dim> s(q);
-        for_each_stencil_offset<Kernel::support, dim>([&](const IVec<dim>& o) {
+        const Stencil<QuadraticKernel, T, dim> s(q);
+        for_each_stencil_offset<QuadraticKernel::support, dim>([&](const IVec<dim>& o) {
             const std::int32_t c = mac.find(s.base + o);
             if (c >= 0) rho[std::size_t(c)] += s.weight(o) * p.m[i];
         });
     }
-    for (T& r : rho) r /= cell_volume;
+    for (std::size_t i = 0; i < mac.size(); ++i) {
+        double inside = 1;
+        const IVec<dim>& g = mac.coords(i);
+        for (int a = 0; a < dim; ++a) {
+            const double d_lo = g[a] + 0.5, d_hi = mac.domain_cells()[a] - (g[a] + 0.5);
+            inside *= std::max(1e-6, quadratic_bspline_cdf(d_lo) + quadratic_bspline_cdf(d_hi) - 1.0);
+        }
+        rho[i] /= cell_volume * T(inside);
+    }
     return rho;
+}
+
+/// Distance [cells] from each fluid cell's centre to the free surface, from its density (made with
+/// the quadratic kernel): s = F^-1(rho / rho0), exact for a flat surface, so that a full top cell
+/// of a resting tank gives 0.5 (its upper face). Non-fluid cells get 0.
+template <class T, int dim>
+std::vector<T> surface_distances(const MacGrid<T, dim>& mac, const std::vector<T>& rho, T rho0) {
+    std::vector<T> s(mac.size(), T(0));
+    for (std::size_t i = 0; i < mac.size(); ++i) {
+        if (mac.label[i] != CellLabel::fluid) continue;
+        const double f = std::clamp(double(rho[i] / rho0), 0.0, 1.0);
+        double lo = -1.5, hi = 1.5;
+        for (int it = 0; it < 40; ++it) {
+            const double mid = 0.5 * (lo + hi);
+            (quadratic_bspline_cdf(mid) < f ? lo : hi) = mid;
+        }
+        s[i] = T(0.5 * (lo + hi));
+    }
+    return s;
 }
 
 /// Fluid volume [m^dim] as sum_c min(1, rho_c / rho0) dx^dim: particles packed closer than at

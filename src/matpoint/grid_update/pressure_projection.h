@@ -16,6 +16,7 @@
 /// Stops when max_i |r_i| <= tolerance * max |u| over the fluid faces: r_i is dx times the
 /// remaining divergence, so this is the relative divergence max |div u| dx / max |u|.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -29,6 +30,13 @@ struct SolveReport {
     double residual = 0;  ///< max |r| / scale at the end (the relative divergence)
     bool converged = true;
 };
+
+/// Ghost-fluid fraction theta in [0.1, 1] of fluid cell i (1 without a surface estimate).
+template <class T>
+double surface_theta(const std::vector<T>& surface, std::size_t i) {
+    if (surface.empty()) return 1.0;
+    return std::clamp(double(surface[i]), 0.1, 1.0);
+}
 
 /// The fluid-cell Poisson matrix: unknown k <-> cell index, the unknown neighbours of each
 /// unknown and its diagonal n_k.
@@ -52,9 +60,12 @@ struct PoissonSystem {
     }
 };
 
-/// The Poisson system of the fluid cells of mac.
+/// The Poisson system of the fluid cells of mac. surface (optional, per cell): the distance [cells]
+/// from a fluid cell's centre to the free surface; a fluid cell next to air then sees p = 0 at that
+/// distance, clamped to [0.1, 1] (ghost fluid [Enright et al. 2003; Gibou et al. 2002]): the link
+/// weighs 1 / theta instead of 1. Empty: p = 0 at the air cell's centre (theta = 1).
 template <class T, int dim>
-PoissonSystem poisson_system(const MacGrid<T, dim>& mac) {
+PoissonSystem poisson_system(const MacGrid<T, dim>& mac, const std::vector<T>& surface = {}) {
     PoissonSystem P;
     P.width = 2 * dim;
     P.unknown.assign(mac.size(), -1);
@@ -76,11 +87,13 @@ PoissonSystem poisson_system(const MacGrid<T, dim>& mac) {
                 g[a] += s ? 1 : -1;
                 const CellLabel l = mac.label_or_default(j, g);
                 if (l == CellLabel::solid) continue;
-                P.diag[k] += 1.0;
-                if (l == CellLabel::fluid)
+                if (l == CellLabel::fluid) {
+                    P.diag[k] += 1.0;
                     P.neighbours[k * std::size_t(P.width) + std::size_t(2 * a + s)] = P.unknown[std::size_t(j)];
-                else
+                } else {
+                    P.diag[k] += 1.0 / surface_theta(surface, i);
                     touches_air = true;
+                }
             }
     }
     if (!touches_air && n > 0) {
@@ -210,20 +223,44 @@ double max_fluid_face_speed(const MacGrid<T, dim>& mac) {
     return m;
 }
 
-/// Projects the fluid face velocities: afterwards div u = source (per cell, [1/s]; empty: 0) on
-/// the fluid cells to the tolerance. Writes mac.pressure [Pa] (rho: the fluid density).
+/// Solves for q on the fluid cells with the right-hand side dx (source - div u) (div from `mac.u`
+/// when with_divergence, else 0) and returns the face changes -(q_hi - q_lo) of the fluid faces.
 template <class T, int dim>
-SolveReport project_pressure(MacGrid<T, dim>& mac, T rho, T dt, const std::vector<T>& source, double tolerance,
-                             int max_iterations = 2000) {
-    const PoissonSystem P = poisson_system(mac);
+std::array<std::vector<T>, dim> pressure_face_change(const MacGrid<T, dim>& mac, const PoissonSystem& P,
+                                                     const std::vector<double>& q, const std::vector<T>& surface) {
+    auto q_of = [&](std::int32_t cell) {
+        if (cell < 0) return 0.0;
+        const std::int32_t k = P.unknown[std::size_t(cell)];
+        return k >= 0 ? q[std::size_t(k)] : 0.0;
+    };
+    std::array<std::vector<T>, dim> du;
+    // -(q_hi - q_lo); across the free surface the air side is the ghost value q (theta - 1) / theta.
+    for (int a = 0; a < dim; ++a) {
+        du[a].assign(mac.size(), T(0));
+        for (std::size_t i = 0; i < mac.size(); ++i) {
+            if (mac.kind[a][i] != FaceKind::fluid) continue;
+            const std::int32_t lo = mac.neighbour(i, a, 0);
+            const bool hi_fluid = mac.label[i] == CellLabel::fluid;
+            const bool lo_fluid = lo >= 0 && mac.label[std::size_t(lo)] == CellLabel::fluid;
+            double q_hi = q_of(std::int32_t(i)), q_lo = q_of(lo);
+            if (hi_fluid && !lo_fluid) q_lo = q_hi * (1.0 - 1.0 / surface_theta(surface, i));
+            if (lo_fluid && !hi_fluid) q_hi = q_lo * (1.0 - 1.0 / surface_theta(surface, std::size_t(lo)));
+            du[a][i] = T(-(q_hi - q_lo));
+        }
+    }
+    return du;
+}
+
+/// Projects the fluid face velocities: afterwards div u = 0 on the fluid cells to the tolerance.
+/// Writes mac.pressure [Pa] (rho: the fluid density). surface: see poisson_system.
+template <class T, int dim>
+SolveReport project_pressure(MacGrid<T, dim>& mac, T rho, T dt, double tolerance, int max_iterations = 2000,
+                             const std::vector<T>& surface = {}) {
+    const PoissonSystem P = poisson_system(mac, surface);
     const std::size_t n = P.cell.size();
     const double dx = double(mac.dx());
     std::vector<double> b(n);
-    for (std::size_t k = 0; k < n; ++k) {
-        const std::size_t i = std::size_t(P.cell[k]);
-        const double s = source.empty() ? 0.0 : double(source[i]);
-        b[k] = dx * (s - cell_divergence(mac, i));
-    }
+    for (std::size_t k = 0; k < n; ++k) b[k] = -dx * cell_divergence(mac, std::size_t(P.cell[k]));
     if (P.pinned) {
         double mean = 0;
         for (double e : b) mean += e;
@@ -233,21 +270,44 @@ SolveReport project_pressure(MacGrid<T, dim>& mac, T rho, T dt, const std::vecto
     }
     std::vector<double> q;
     const SolveReport rep = solve_poisson(P, b, q, tolerance, max_fluid_face_speed(mac), max_iterations);
-
-    auto q_of = [&](std::int32_t cell) {
-        if (cell < 0) return 0.0;
-        const std::int32_t k = P.unknown[std::size_t(cell)];
-        return k >= 0 ? q[std::size_t(k)] : 0.0;
-    };
+    const auto du = pressure_face_change(mac, P, q, surface);
     for (int a = 0; a < dim; ++a)
-        for (std::size_t i = 0; i < mac.size(); ++i) {
-            if (mac.kind[a][i] != FaceKind::fluid) continue;
-            const std::int32_t lo = mac.neighbour(i, a, 0);
-            mac.u[a][i] -= T(q_of(std::int32_t(i)) - q_of(lo));
-        }
+        for (std::size_t i = 0; i < mac.size(); ++i) mac.u[a][i] += du[a][i];
     const double to_pressure = double(rho) * dx / double(dt);
-    for (std::size_t i = 0; i < mac.size(); ++i) mac.pressure[i] = T(q_of(std::int32_t(i)) * to_pressure);
+    for (std::size_t i = 0; i < mac.size(); ++i) {
+        const std::int32_t k = P.unknown[i];
+        mac.pressure[i] = k >= 0 ? T(q[std::size_t(k)] * to_pressure) : T(0);
+    }
     return rep;
+}
+
+/// The volume correction as a velocity for the advection only: the gradient field du with
+/// div du = source [1/s] on the fluid cells (free surface and walls as for the pressure). It never
+/// enters the particle velocities, so that it moves particles apart where they crowd without
+/// feeding back into the flow (a density-based position correction, after Kugelstadt et al. 2019).
+template <class T, int dim>
+std::array<std::vector<T>, dim> volume_correction_velocity(const MacGrid<T, dim>& mac, const std::vector<T>& source,
+                                                           double tolerance, int max_iterations,
+                                                           const std::vector<T>& surface = {}) {
+    const PoissonSystem P = poisson_system(mac, surface);
+    const std::size_t n = P.cell.size();
+    const double dx = double(mac.dx());
+    std::vector<double> b(n);
+    double scale = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+        b[k] = dx * double(source[std::size_t(P.cell[k])]);
+        scale = std::max(scale, std::abs(b[k]));
+    }
+    if (P.pinned) {
+        double mean = 0;
+        for (double e : b) mean += e;
+        mean /= double(n);
+        for (double& e : b) e -= mean;
+        b[0] = 0;
+    }
+    std::vector<double> q;
+    solve_poisson(P, b, q, tolerance, scale, max_iterations);
+    return pressure_face_change(mac, P, q, surface);
 }
 
 }  // namespace matpoint

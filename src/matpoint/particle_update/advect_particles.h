@@ -19,27 +19,29 @@
 
 namespace matpoint {
 
-/// The MAC velocity at x [m/s], multilinear per component (faces that are not active count 0).
-template <class T, int dim>
-Vec<T, dim> mac_velocity(const MacGrid<T, dim>& mac, const Vec<T, dim>& x) {
-    Vec<T, dim> u = Vec<T, dim>::Zero();
+/// The face field u (one array per component, on mac's cells) at x [m/s], multilinear per
+/// component (faces that are not active count 0).
+template <class T, int dim, class Faces>
+Vec<T, dim> mac_velocity(const MacGrid<T, dim>& mac, const Faces& u, const Vec<T, dim>& x) {
+    Vec<T, dim> v = Vec<T, dim>::Zero();
     for (int a = 0; a < dim; ++a)
         for_each_face_node<LinearKernel>(mac, x, a, [&](std::size_t f, T w, const Vec<T, dim>&, const IVec<dim>&, const auto&) {
-            u[a] += w * mac.u[a][f];
+            v[a] += w * u[a][f];
         });
-    return u;
+    return v;
 }
 
-/// Moves the particles by dt; returns the storage index of the first particle with a non-finite
+/// Moves the particles by dt through the face field u (mac.u, plus the volume correction where
+/// one runs); returns the storage index of the first particle with a non-finite
 /// position or velocity (-1: none) and sets max_speed [m/s] from the particle velocities.
-template <class T, int dim>
-std::int64_t advect_particles(ParticleSet<T, dim>& p, const MacGrid<T, dim>& mac, const Domain<T, dim>& domain,
+template <class T, int dim, class Faces>
+std::int64_t advect_particles(ParticleSet<T, dim>& p, const MacGrid<T, dim>& mac, const Faces& u, const Domain<T, dim>& domain,
                               const std::vector<Collider<dim>>& colliders, Advection scheme, double t, T dt, T& max_speed) {
     // Keep particles a hair inside the walls so that they stay in the domain's cells.
     const T inset = T(1e-4) * mac.dx();
     const Vec<T, dim> lo = domain.min + Vec<T, dim>::Constant(inset), hi = domain.max - Vec<T, dim>::Constant(inset);
     auto clamp = [&](const Vec<T, dim>& x) { return Vec<T, dim>(x.cwiseMax(lo).cwiseMin(hi)); };
-    auto vel = [&](const Vec<T, dim>& x) { return mac_velocity(mac, clamp(x)); };
+    auto vel = [&](const Vec<T, dim>& x) { return mac_velocity(mac, u, clamp(x)); };
     std::vector<std::int64_t> failed(p.size() > 0 ? (p.size() + 1023) / 1024 : 0, -1);
     std::vector<T> speed(failed.size(), T(0));
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, failed.size()), [&](const tbb::blocked_range<std::size_t>& r) {

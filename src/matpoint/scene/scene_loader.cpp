@@ -239,6 +239,7 @@ LoadedScene<dim, T> build(json scene, const std::string& file) {
         solver.advection = advection == "euler" ? Advection::euler : advection == "rk4" ? Advection::rk4 : Advection::rk2;
         solver.pressure_tolerance = s.positive_or("pressure_tolerance", 1e-6);
         solver.volume_correction = s.positive_or("volume_correction", 0.5, true);
+        solver.ghost_fluid = s.choice("free_surface", {"ghost_fluid", "cell"}, "ghost_fluid") == "ghost_fluid";
         solver.dt_max = s.positive_or("dt_max", 1e-3);
         solver.fixed_dt = s.positive_or("dt", 0.0, true);
         s.choice("precision", {"double", "float"}, "double");  // chosen in load_scene_json
@@ -258,6 +259,7 @@ LoadedScene<dim, T> build(json scene, const std::string& file) {
     resolved["solver"]["advection"] = to_string(solver.advection);
     resolved["solver"]["pressure_tolerance"] = solver.pressure_tolerance;
     resolved["solver"]["volume_correction"] = solver.volume_correction;
+    resolved["solver"]["free_surface"] = solver.ghost_fluid ? "ghost_fluid" : "cell";
     resolved["solver"]["precision"] = std::is_same_v<T, float> ? "float" : "double";
 
     Domain<T, dim> sim_domain;

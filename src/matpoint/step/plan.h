@@ -38,6 +38,8 @@ struct SolverSettings {
     /// Volume correction strength beta: cells denser than rest get the divergence target
     /// beta (rho / rho0 - 1) / dt (0: off).
     double volume_correction = 0.5;
+    /// Free surface p = 0 at the sub-cell surface position (ghost fluid), or at the air cell centre.
+    bool ghost_fluid = true;
 };
 
 template <class T, int dim>

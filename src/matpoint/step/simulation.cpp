@@ -196,6 +196,7 @@ void Simulation<T, dim>::advance_projection(T dt) {
     const double t = double(m_time);
     ProjectionStats stats;
     std::int64_t failed = -1;
+    std::array<std::vector<T>, dim> correction;  // advection-only velocity of the volume correction
     dispatch_kernel(m_plan.kernel, [&](auto kernel) {
         using Kernel = decltype(kernel);
         {
@@ -230,19 +231,26 @@ void Simulation<T, dim>::advance_projection(T dt) {
                                                       m_solver.pressure_tolerance);
                 stats.viscosity_iterations = v.iterations;
             }
-            std::vector<T> source;
-            if (m_solver.volume_correction > 0) {
-                const std::vector<T> rho = cell_densities<Kernel>(m_mac, p);
-                source.assign(m_mac.size(), T(0));
-                const T beta = T(m_solver.volume_correction);
-                for (std::size_t i = 0; i < m_mac.size(); ++i)
-                    if (m_mac.label[i] == CellLabel::fluid)
-                        source[i] = beta * std::max(T(0), rho[i] / m_fluid_density - T(1)) / dt;
-            }
-            const SolveReport r = project_pressure(m_mac, m_fluid_density, dt, source, m_solver.pressure_tolerance,
-                                                   m_solver.pressure_max_iterations);
+            std::vector<T> surface, rho;
+            if (m_solver.volume_correction > 0 || m_solver.ghost_fluid) rho = cell_densities(m_mac, p);
+            if (m_solver.ghost_fluid) surface = surface_distances(m_mac, rho, m_fluid_density);
+            const SolveReport r = project_pressure(m_mac, m_fluid_density, dt, m_solver.pressure_tolerance,
+                                                   m_solver.pressure_max_iterations, surface);
             stats.pressure_iterations = r.iterations;
             stats.pressure_residual = r.residual;
+            if (m_solver.volume_correction > 0) {
+                // Cells denser than rest spread by beta (rho / rho0 - 1) per step, in positions only.
+                std::vector<T> source(m_mac.size(), T(0));
+                const T beta = T(m_solver.volume_correction);
+                bool any = false;
+                for (std::size_t i = 0; i < m_mac.size(); ++i)
+                    if (m_mac.label[i] == CellLabel::fluid && rho[i] > m_fluid_density) {
+                        source[i] = beta * (rho[i] / m_fluid_density - T(1)) / dt;
+                        any = true;
+                    }
+                if (any)
+                    correction = volume_correction_velocity(m_mac, source, 1e-3, m_solver.pressure_max_iterations, surface);
+            }
             mark_known(false);
             extrapolate_velocities(m_mac, known, Kernel::support + 1);
         }
@@ -251,7 +259,13 @@ void Simulation<T, dim>::advance_projection(T dt) {
             mac_to_particles<Kernel>(m_mac, m_plan, p);
         }
         StageTimer timer(m_times.particles);  // (4)
-        failed = advect_particles(p, m_mac, m_plan.domain, m_colliders, m_solver.advection, t, dt, m_max_speed);
+        if (correction[0].empty()) {
+            failed = advect_particles(p, m_mac, m_mac.u, m_plan.domain, m_colliders, m_solver.advection, t, dt, m_max_speed);
+        } else {
+            for (int a = 0; a < dim; ++a)
+                for (std::size_t i = 0; i < m_mac.size(); ++i) correction[a][i] += m_mac.u[a][i];
+            failed = advect_particles(p, m_mac, correction, m_plan.domain, m_colliders, m_solver.advection, t, dt, m_max_speed);
+        }
     });
     m_projection_last = stats;
     m_projection_worst.merge(stats);
@@ -273,7 +287,7 @@ double Simulation<T, dim>::fluid_volume() const {
     dispatch_kernel(m_plan.kernel, [&](auto kernel) {
         using Kernel = decltype(kernel);
         mac.rebuild(m_particles.x, Kernel::support);
-        v = matpoint::fluid_volume(mac, cell_densities<Kernel>(mac, m_particles), m_fluid_density);
+        v = matpoint::fluid_volume(mac, cell_densities(mac, m_particles), m_fluid_density);
     });
     return v;
 }

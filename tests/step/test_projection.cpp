@@ -1,0 +1,251 @@
+// Projection fluids (incompressible_fluid on the MAC grid), each against its reference:
+// discrete divergence after the solve [Bridson 2015, ch. 5]; a tank at rest (hydrostatics);
+// the Taylor-Green vortex's viscous decay exp(-2 nu k^2 t); the 2D dam break of Martin & Moyce
+// (1952, Table 2); the volume of a sloshing tank.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "../helpers.h"
+#include "matpoint/grid_update/pressure_projection.h"
+#include "matpoint/step/simulation.h"
+
+using namespace matpoint;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double g = 9.81;
+
+template <int dim>
+Simulation<double, dim> fluid_scene(const Vec<double, dim>& domain_max, double dx, const Vec<double, dim>& fluid_max,
+                                    SolverSettings s, double viscosity = 0, bool gravity = true,
+                                    BoundaryMode walls = BoundaryMode::slip) {
+    Domain<double, dim> d;
+    d.max = domain_max;
+    d.boundary = walls;
+    Vec<double, dim> gv = Vec<double, dim>::Zero();
+    if (gravity) gv[dim - 1] = -g;
+    Simulation<double, dim> sim(d, dx, gv, s);
+    std::ostringstream m;
+    m << R"({"model": "incompressible_fluid", "density": 1000, "viscosity": )" << viscosity << "}";
+    const int mat = sim.add_material(test::material_from<dim>(m.str()));
+    test::add_body<dim>(sim, "water", mat, test::box<dim>(Vec<double, dim>::Zero(), fluid_max), double(1 << dim),
+                        Vec<double, dim>::Zero());
+    return sim;
+}
+
+/// max over fluid cells of |div u| dx / max |u| on the fluid faces.
+template <int dim>
+double relative_divergence(const MacGrid<double, dim>& mac) {
+    double d = 0;
+    for (std::size_t i = 0; i < mac.size(); ++i)
+        if (mac.label[i] == CellLabel::fluid) d = std::max(d, std::abs(cell_divergence(mac, i)));
+    return d * mac.dx() / std::max(max_fluid_face_speed(mac), 1e-300);
+}
+
+/// The surge front: the largest x of the liquid on the floor (y < 2 dx) before the first gap of
+/// more than two cells beyond the column's width a (the connected bulk, not a lone splash).
+double surge_front(const ParticleSet<double, 2>& p, double dx, double a) {
+    std::vector<double> xs;
+    for (const auto& x : p.x)
+        if (x[1] < 2 * dx) xs.push_back(x[0]);
+    std::sort(xs.begin(), xs.end());
+    for (std::size_t i = 0; i + 1 < xs.size(); ++i)
+        if (xs[i] > a && xs[i + 1] - xs[i] > 2 * dx) return xs[i];
+    return xs.empty() ? 0.0 : xs.back();
+}
+
+std::vector<std::pair<double, double>> read_reference(const fs::path& file) {
+    std::vector<std::pair<double, double>> rows;
+    std::ifstream in(file);
+    std::string line;
+    while (std::getline(in, line)) {
+        if (line.empty() || line[0] == '#' || line[0] == 'T') continue;
+        const auto comma = line.find(',');
+        rows.emplace_back(std::stod(line.substr(0, comma)), std::stod(line.substr(comma + 1)));
+    }
+    return rows;
+}
+
+double interpolate(const std::vector<std::pair<double, double>>& r, double T) {
+    if (T <= r.front().first) return r.front().second;
+    for (std::size_t i = 1; i < r.size(); ++i)
+        if (T <= r[i].first) {
+            const double s = (T - r[i - 1].first) / (r[i].first - r[i - 1].first);
+            return r[i - 1].second + s * (r[i].second - r[i - 1].second);
+        }
+    return r.back().second;
+}
+
+}  // namespace
+
+TEST_CASE("projection: after the pressure solve the fluid cells' divergence is below 1e-6 relative "
+          "[Bridson 2015, ch. 5]",
+          "[projection][2d][3d]") {
+    SolverSettings s;
+    s.volume_correction = 0;  // the target divergence is then exactly 0
+    {
+        Simulation<double, 2> sim = fluid_scene<2>(Vec<double, 2>(0.4, 0.3), 0.01, Vec<double, 2>(0.1, 0.2), s);
+        for (int k = 0; k < 30; ++k) {
+            sim.advance_one_step(2e-3);
+            CHECK(relative_divergence(sim.mac()) < 1e-6);
+            CHECK(sim.last_projection().pressure_residual < 1e-6);
+        }
+        CHECK(sim.last_projection().pressure_iterations > 0);
+    }
+    {
+        Simulation<double, 3> sim =
+            fluid_scene<3>(Vec<double, 3>(0.3, 0.2, 0.3), 0.02, Vec<double, 3>(0.1, 0.2, 0.2), s);
+        for (int k = 0; k < 10; ++k) {
+            sim.advance_one_step(4e-3);
+            CHECK(relative_divergence(sim.mac()) < 1e-6);
+        }
+    }
+}
+
+TEST_CASE("projection: a tank at rest stays at rest for 2 s, pressure = rho g depth within 2% (hydrostatics)",
+          "[projection][2d]") {
+    SolverSettings s;
+    s.dt_max = 5e-3;
+    s.cfl = 1;
+    const double H = 0.3, dx = 0.01;
+    Simulation<double, 2> sim = fluid_scene<2>(Vec<double, 2>(0.2, 0.5), dx, Vec<double, 2>(0.2, H), s);
+    sim.advance_to(2.0);
+    double vmax = 0;
+    for (const auto& v : sim.particles().v) vmax = std::max(vmax, v.norm());
+    INFO("max |v| after 2 s: " << vmax << " m/s");
+    CHECK(vmax < 1e-3);
+    // The free surface sits at y = H (ghost fluid puts p = 0 there, from the cell densities). An
+    // error delta in the surface position gives p - rho g depth = rho g delta at every depth, so
+    // cells at least 5 cells deep are judged relative to rho g depth, the shallower ones against
+    // rho g H (the surface to within 2% of H, 0.6 cells here).
+    const MacGrid<double, 2>& mac = sim.mac();
+    double worst = 0, worst_top = 0;
+    int cells = 0;
+    for (std::size_t i = 0; i < mac.size(); ++i) {
+        if (mac.label[i] != CellLabel::fluid) continue;
+        const double depth = H - mac.cell_centre(mac.coords(i))[1];
+        const double p_ref = 1000 * g * depth;
+        if (depth >= 5 * dx)
+            worst = std::max(worst, std::abs(mac.pressure[i] - p_ref) / p_ref);
+        else
+            worst_top = std::max(worst_top, std::abs(mac.pressure[i] - p_ref) / (1000 * g * H));
+        ++cells;
+    }
+    INFO("worst relative pressure error 5 cells deep or more: " << worst << "; shallower, relative to rho g H: "
+                                                              << worst_top << " (" << cells << " fluid cells)");
+    CHECK(cells == 600);
+    CHECK(worst < 0.02);
+    CHECK(worst_top < 0.02);
+}
+
+TEST_CASE("projection: Taylor-Green vortex in a closed slip box decays as exp(-2 nu k^2 t), energy as "
+          "exp(-4 nu k^2 t), within 5% until the energy has halved",
+          "[projection][2d]") {
+    // u = sin kx cos ky, v = -cos kx sin ky on [0, pi/k]^2 (k = pi): u.n = 0 and zero shear on the
+    // walls, so the slip box holds the exact solution; the pressure problem is all-Neumann.
+    SolverSettings s;
+    s.cfl = 0.5;
+    s.dt_max = 0.02;
+    const double k = M_PI, mu = 50, nu = mu / 1000;  // Re = U L / nu = 20
+    Simulation<double, 2> sim =
+        fluid_scene<2>(Vec<double, 2>(1, 1), 1.0 / 32, Vec<double, 2>(1, 1), s, mu, false, BoundaryMode::slip);
+    auto& p = sim.particles();
+    auto mode = [&](const Vec<double, 2>& x) {
+        return Vec<double, 2>(std::sin(k * x[0]) * std::cos(k * x[1]), -std::cos(k * x[0]) * std::sin(k * x[1]));
+    };
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        const double x = p.x[i][0], y = p.x[i][1];
+        p.v[i] = mode(p.x[i]);
+        // APIC starts with the exact velocity gradient.
+        p.C[i] << k * std::cos(k * x) * std::cos(k * y), -k * std::sin(k * x) * std::sin(k * y),
+            k * std::sin(k * x) * std::sin(k * y), -k * std::cos(k * x) * std::cos(k * y);
+    }
+    sim.refresh_max_speed();
+    auto amplitude = [&] {  // least-squares fit of v_p = A mode(x_p)
+        double num = 0, den = 0;
+        for (std::size_t i = 0; i < p.size(); ++i) {
+            const Vec<double, 2> m = mode(p.x[i]);
+            num += p.v[i].dot(m), den += m.squaredNorm();
+        }
+        return num / den;
+    };
+    const double A0 = amplitude(), E0 = sim.totals().kinetic_energy;
+    const double t_half = std::log(2.0) / (4 * nu * k * k);
+    double worst_A = 0, worst_E = 0;
+    for (int n = 1; n <= 8; ++n) {
+        const double t = t_half * n / 8;
+        sim.advance_to(t);
+        const double A = amplitude() / A0, E = sim.totals().kinetic_energy / E0;
+        const double A_ref = std::exp(-2 * nu * k * k * t), E_ref = std::exp(-4 * nu * k * k * t);
+        worst_A = std::max(worst_A, std::abs(A - A_ref) / A_ref);
+        worst_E = std::max(worst_E, std::abs(E - E_ref) / E_ref);
+        INFO("t = " << t << ": A/A0 = " << A << " (exp: " << A_ref << "), E/E0 = " << E << " (exp: " << E_ref << ")");
+        CHECK(std::abs(A - A_ref) < 0.05 * A_ref);
+        CHECK(std::abs(E - E_ref) < 0.05 * E_ref);
+    }
+    std::cout << "Taylor-Green (dx = 1/32, APIC, nu = " << nu << "): worst amplitude error " << 100 * worst_A
+              << "%, energy error " << 100 * worst_E << "% up to t = " << t_half << " s\n";
+}
+
+TEST_CASE("projection: 2D dam break front follows Martin & Moyce (1952, n^2 = 2) within 10% for T in [0.5, 2.5]",
+          "[projection][2d]") {
+    const fs::path ref_file = fs::path(MATPOINT_SOURCE_DIR) / ".." / "shared" / "reference" /
+                              "dam_break_martin_moyce_1952.csv";
+    if (!fs::exists(ref_file)) {
+        WARN("skipped: " << ref_file << " is absent");
+        return;
+    }
+    const auto ref = read_reference(ref_file);
+    const double a = 0.1, dx = 0.005;
+    const double T_scale = std::sqrt(2 * g / a);  // T = t sqrt(2 g / a)
+    auto run = [&](Transfer transfer) {
+        SolverSettings s;
+        s.transfer = transfer;
+        Simulation<double, 2> sim = fluid_scene<2>(Vec<double, 2>(0.6, 0.3), dx, Vec<double, 2>(a, 2 * a), s);
+        std::vector<std::pair<double, double>> curve;  // (T, Z)
+        for (double T = 0.5; T <= 2.5 + 1e-9; T += 0.05) {
+            sim.advance_to(T / T_scale);
+            curve.emplace_back(T, surge_front(sim.particles(), dx, a) / a);
+        }
+        // Error with no shift, and with the best gate-release shift dT in [0, 0.2] (the reference's note).
+        auto max_error = [&](double dT) {
+            double e = 0;
+            for (const auto& [T, Z] : curve) e = std::max(e, std::abs(Z - interpolate(ref, T + dT)) / interpolate(ref, T + dT));
+            return e;
+        };
+        double best = max_error(0), best_dT = 0;
+        for (double dT = 0.01; dT <= 0.2 + 1e-9; dT += 0.01)
+            if (max_error(dT) < best) best = max_error(dT), best_dT = dT;
+        std::cout << "dam break (a = 0.1 m, dx = a/20) " << to_string(transfer) << ": max front error "
+                  << 100 * max_error(0) << "% unshifted, " << 100 * best << "% with dT = " << best_dT << "\n";
+        return best;
+    };
+    CHECK(run(Transfer::apic) < 0.10);
+    run(Transfer::pic);   // reported
+    run(Transfer::flip);  // reported
+}
+
+TEST_CASE("projection: the fluid volume of a sloshing tank stays within 1% over 10 s", "[projection][2d]") {
+    SolverSettings s;
+    s.cfl = 1;
+    s.dt_max = 0.01;
+    Simulation<double, 2> sim = fluid_scene<2>(Vec<double, 2>(0.4, 0.4), 0.01, Vec<double, 2>(0.4, 0.15), s);
+    for (auto& v : sim.particles().v) v = Vec<double, 2>(0.4, 0);  // the whole layer pushed sideways
+    sim.refresh_max_speed();
+    const double V0 = sim.fluid_volume();
+    double worst = 0;
+    for (int n = 1; n <= 20; ++n) {
+        sim.advance_to(0.5 * n);
+        worst = std::max(worst, std::abs(sim.fluid_volume() / V0 - 1));
+    }
+    std::cout << "sloshing tank: worst volume change over 10 s " << 100 * worst << "% (" << sim.step_index()
+              << " steps)\n";
+    CHECK(worst < 0.01);
+}
