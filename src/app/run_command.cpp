@@ -83,13 +83,18 @@ struct Progress {
 };
 
 template <class T, int dim>
-std::vector<double> stats_values(const Simulation<T, dim>& sim, const StepSummary& s, double wall) {
+std::vector<double> stats_values(Simulation<T, dim>& sim, const StepSummary& s, double wall) {
     const Totals<T, dim> t = sim.totals();
     std::vector<double> v = {double(sim.time()), double(s.steps), s.dt_min, s.dt_max, wall,
                              double(sim.particles().size()), t.mass};
     for (int a = 0; a < dim; ++a) v.push_back(t.momentum[a]);
     v.push_back(t.kinetic_energy);
     for (int a = 0; a < t.angular_momentum.size(); ++a) v.push_back(t.angular_momentum[a]);
+    const ProjectionStats ps = sim.take_projection_stats();
+    v.push_back(ps.pressure_iterations);
+    v.push_back(ps.pressure_residual);
+    v.push_back(ps.viscosity_iterations);
+    v.push_back(sim.projection() ? sim.fluid_volume() : 0.0);
     return v;
 }
 

@@ -1,7 +1,9 @@
 #pragma once
 /// stats.csv: one row per written frame.
 /// Columns: frame,time,steps,dt_min,dt_max,wall_seconds,particles,mass,momentum_x,momentum_y[,momentum_z],
-/// kinetic_energy, then angular_momentum (2D) or angular_momentum_x,_y,_z (3D).
+/// kinetic_energy, then angular_momentum (2D) or angular_momentum_x,_y,_z (3D), then for projection
+/// fluids (0 otherwise) pressure_iterations, pressure_residual (the worst step of the frame: CG
+/// iterations and relative divergence), viscosity_iterations and fluid_volume [m^dim].
 /// Units: s, s, -, s, s, s (simulation time spent on the frame), -, kg, kg m/s, J, kg m^2/s.
 #include <fstream>
 #include <string>

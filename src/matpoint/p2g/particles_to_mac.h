@@ -24,15 +24,32 @@ Vec<T, dim> face_lattice_position(const MacGrid<T, dim>& mac, const Vec<T, dim>&
     return q;
 }
 
-/// Calls f(cell index, w, (x_f - x_p)/dx, offset o) for the stencil nodes of component a of a
-/// particle at x (cells that are not active are skipped; rebuild's reach makes them not occur).
+/// Calls f(cell index, w, (x_f - x_p)/dx, offset o, stencil) for the stencil nodes of component a
+/// of a particle at x. One binary search finds the stencil's first cell, the neighbour table the
+/// others (cells that are not active are skipped; rebuild's reach makes them not occur).
 template <class Kernel, class T, int dim, class F>
 void for_each_face_node(const MacGrid<T, dim>& mac, const Vec<T, dim>& x, int a, F&& f) {
+    constexpr int S = Kernel::support;
     const Stencil<Kernel, T, dim> s(face_lattice_position(mac, x, a));
-    for_each_stencil_offset<Kernel::support, dim>([&](const IVec<dim>& o) {
-        const std::int32_t c = mac.find(s.base + o);
+    auto step = [&](std::int32_t c, int axis) { return c >= 0 ? mac.neighbour(std::size_t(c), axis, 1) : -1; };
+    auto visit = [&](std::int32_t c, const IVec<dim>& o) {
         if (c >= 0) f(std::size_t(c), s.weight(o), s.offset(o), o, s);
-    });
+    };
+    std::int32_t ck = mac.find(s.base);
+    if constexpr (dim == 2) {
+        for (int j = 0; j < S; ++j, ck = step(ck, 1)) {
+            std::int32_t c = ck;
+            for (int i = 0; i < S; ++i, c = step(c, 0)) visit(c, IVec<2>(i, j));
+        }
+    } else {
+        for (int k = 0; k < S; ++k, ck = step(ck, 2)) {
+            std::int32_t cj = ck;
+            for (int j = 0; j < S; ++j, cj = step(cj, 1)) {
+                std::int32_t c = cj;
+                for (int i = 0; i < S; ++i, c = step(c, 0)) visit(c, IVec<3>(i, j, k));
+            }
+        }
+    }
 }
 
 /// Scatters mass and momentum of the particles in [begin, end) to the faces; the face

@@ -123,7 +123,12 @@ public:
 
     // ---- projection fluids ----------------------------------------------------------------
     /// Whether the step runs on the MAC grid (every body an incompressible_fluid).
-    bool projection() const { return m_plan.projection; }
+    bool projection() const {
+        if (m_prepared) return m_plan.projection;
+        for (const BodyInfo& b : m_bodies)
+            if (m_materials[std::size_t(b.material)].projection()) return true;
+        return false;
+    }
     const MacGrid<T, dim>& mac() const { return m_mac; }
     const ProjectionStats& last_projection() const { return m_projection_last; }
     /// Worst solve since the last call (then reset).
