@@ -75,10 +75,24 @@ TEST_CASE("scene: --set overrides by JSON pointer, strings taken as plain string
     CHECK_THROWS_AS(apply_overrides(j, {"dx=1"}, "s.json"), InputError);
 }
 
+TEST_CASE("scene: solver.fluid = projection runs every volumetric_fluid as an incompressible_fluid, at cfl up to 5",
+          "[scene][projection]") {
+    json j = dam_break();
+    j["bodies"].erase(1);
+    apply_overrides(j, {"/solver/fluid=\"projection\"", "/solver/cfl=2", "/solver/advection=\"rk4\""}, "scene.json");
+    auto scene = load_scene_json(j, MATPOINT_SOURCE_DIR "/scenes/test.json");
+    auto& loaded = std::get<LoadedScene<2, double>>(scene);
+    REQUIRE(loaded.sim->materials().size() == 1);
+    CHECK(std::string(loaded.sim->materials()[0].model_name()) == "incompressible_fluid");
+    CHECK(loaded.sim->projection());
+    CHECK(loaded.sim->solver().advection == Advection::rk4);
+    CHECK(loaded.info.resolved["solver"]["fluid"] == "projection");
+}
+
 TEST_CASE("scene: bad input is one line naming the file and the JSON pointer", "[scene]") {
     const std::string f = MATPOINT_SOURCE_DIR "/scenes/test.json: ";
     CHECK(error_of(dam_break(), {"/bodies/1/material/model=\"neohookean\""}) ==
-          f + "/bodies/1/material/model: unknown model \"neohookean\" (known: volumetric_fluid, neo_hookean, fixed_corotated, st_venant_kirchhoff)");
+          f + "/bodies/1/material/model: unknown model \"neohookean\" (known: volumetric_fluid, neo_hookean, fixed_corotated, st_venant_kirchhoff, incompressible_fluid)");
     CHECK(error_of(dam_break(), {"/solver/transfer=apci"}) ==
           f + "/solver/transfer: unknown value \"apci\" (known: pic, flip, apic)");
     CHECK(error_of(dam_break(), {"/dx=-1"}) == f + "/dx: expected a positive number, got -1");
@@ -91,6 +105,12 @@ TEST_CASE("scene: bad input is one line naming the file and the JSON pointer", "
           f + "/bodies/0/shape: body \"water\" extends outside the domain");
     CHECK(error_of(dam_break(), {"/bodies/1/initial_state=\"hydrostatic\""}).find(
               f + "/bodies/1/initial_state: \"hydrostatic\" needs a volumetric_fluid material") == 0);
+    CHECK(error_of(dam_break(), {"/solver/fluid=\"projection\""}) ==
+          f + "/bodies: incompressible_fluid (projection) bodies cannot share a scene with MPM bodies yet: use "
+              "volumetric_fluid for the fluid, or make every body a projection fluid");
+    CHECK(error_of(dam_break(), {"/solver/cfl=2"}) == f + "/solver/cfl: must be at most 1 for explicit MPM, got 2");
+    CHECK(error_of(dam_break(), {"/solver/advection=\"rk3\""}) ==
+          f + "/solver/advection: unknown value \"rk3\" (known: euler, rk2, rk4)");
     for (const std::string& e : {error_of(dam_break(), {"/solver/cfl=0"}), error_of(dam_break(), {"/end_time=\"soon\""})})
         CHECK(e.find('\n') == std::string::npos);
 }
