@@ -105,10 +105,7 @@ TEST_CASE("scene: bad input is one line naming the file and the JSON pointer", "
           f + "/bodies/0/shape: body \"water\" extends outside the domain");
     CHECK(error_of(dam_break(), {"/bodies/1/initial_state=\"hydrostatic\""}).find(
               f + "/bodies/1/initial_state: \"hydrostatic\" needs a volumetric_fluid material") == 0);
-    CHECK(error_of(dam_break(), {"/solver/fluid=\"projection\""}) ==
-          f + "/bodies: incompressible_fluid (projection) bodies cannot share a scene with MPM bodies yet: use "
-              "volumetric_fluid for the fluid, or make every body a projection fluid");
-    CHECK(error_of(dam_break(), {"/solver/cfl=2"}) == f + "/solver/cfl: must be at most 1 for explicit MPM, got 2");
+    CHECK(error_of(dam_break(), {"/solver/cfl=2"}) == f + "/solver/cfl: must be at most 1 with MPM bodies, got 2");
     CHECK(error_of(dam_break(), {"/solver/advection=\"rk3\""}) ==
           f + "/solver/advection: unknown value \"rk3\" (known: euler, rk2, rk4)");
     for (const std::string& e : {error_of(dam_break(), {"/solver/cfl=0"}), error_of(dam_break(), {"/end_time=\"soon\""})})

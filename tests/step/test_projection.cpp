@@ -249,3 +249,57 @@ TEST_CASE("projection: the fluid volume of a sloshing tank stays within 1% over 
               << " steps)\n";
     CHECK(worst < 0.01);
 }
+
+TEST_CASE("projection: an MPM block sinking into projection water raises its level by the displaced volume "
+          "(one-way coupling: u.n = u_solid.n on the block)",
+          "[projection][2d]") {
+    // Tank 0.4 m wide, a liquid 0.1 m deep (viscosity 50 Pa s, so that the splash settles); a stiff
+    // 0.1 x 0.1 m block (3000 kg/m^3) falls in and rests on the floor, fully submerged: the level
+    // becomes (0.4 * 0.1 + 0.1 * 0.1) / 0.4 = 0.125 m.
+    SolverSettings s;
+    s.dt_max = 2e-3;
+    Domain<double, 2> d;
+    d.max = Vec<double, 2>(0.4, 0.3);
+    d.boundary = BoundaryMode::sticky;  // the elastic block stops on the floor instead of bouncing
+    const double dx = 0.01;
+    Simulation<double, 2> sim(d, dx, Vec<double, 2>(0, -g), s);
+    const int water = sim.add_material(test::material_from<2>(R"({"model": "incompressible_fluid", "density": 1000, "viscosity": 50})", "w"));
+    const int stone = sim.add_material(test::material_from<2>(
+        R"({"model": "neo_hookean", "density": 3000, "youngs_modulus": 2e6, "poisson_ratio": 0.3})", "s"));
+    test::add_body<2>(sim, "water", water, test::box<2>(Vec<double, 2>(0, 0), Vec<double, 2>(0.4, 0.1)), 4,
+                      Vec<double, 2>::Zero());
+    test::add_body<2>(sim, "block", stone, test::box<2>(Vec<double, 2>(0.05, 0.105), Vec<double, 2>(0.15, 0.205)), 4,
+                      Vec<double, 2>::Zero());
+    auto level = [&] {  // mean height of the top fluid particle per column, x in [0.25, 0.4], + dx/4
+        double sum = 0;
+        int n = 0;
+        for (int c = 25; c < 40; ++c) {
+            double top = 0;
+            for (std::size_t i = 0; i < sim.particles().size(); ++i)
+                if (sim.particles().material[i] == water && int(sim.particles().x[i][0] / dx) == c)
+                    top = std::max(top, sim.particles().x[i][1]);
+            sum += top + dx / 4, ++n;
+        }
+        return sum / n;
+    };
+    const double before = level();
+    const double V0 = sim.fluid_volume();
+    double after = 0;
+    for (int k = 0; k < 10; ++k) {  // average over 0.75 .. 1.2 s, past the splash
+        sim.advance_to(0.75 + 0.05 * k);
+        after += level() / 10;
+    }
+    double block_top = 0, block_bottom = 1;
+    for (std::size_t i = 0; i < sim.particles().size(); ++i)
+        if (sim.particles().material[i] == stone) {
+            block_top = std::max(block_top, sim.particles().x[i][1]);
+            block_bottom = std::min(block_bottom, sim.particles().x[i][1]);
+        }
+
+    std::cout << "sinking block: water level " << before << " m -> " << after << " m (expected 0.125), block "
+              << block_bottom << " .. " << block_top << " m, fluid volume " << sim.fluid_volume() / V0 << " of the initial\n";
+    CHECK(before == Approx(0.1).margin(1e-3));
+    CHECK(block_bottom < 0.02);  // down on the floor (within two cells; the sticky band stops it there)
+    CHECK(block_top < 0.11);
+    CHECK(after == Approx(0.125).margin(0.005));
+}

@@ -27,6 +27,7 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& p
     const auto& v = grid.velocity();
     const auto& v_old = grid.old_velocity();
     const auto& blocks = grid.particle_blocks();
+    const std::vector<char>& skip = plan.projection_material;
     constexpr int WS = window_size<Kernel, dim>();
     constexpr int W = window_width<Kernel>();
     constexpr int S = Kernel::support;
@@ -40,6 +41,7 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& p
                 if constexpr (flip) wdv[l] = v[n] - v_old[n];
             });
             for (std::uint32_t i = blocks[pb].begin; i < blocks[pb].end; ++i) {
+                if (!skip.empty() && skip[std::size_t(p.material[i])]) continue;  // projection fluid
                 const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
                 Vec<T, dim> v_pic = Vec<T, dim>::Zero();
                 Vec<T, dim> dv = Vec<T, dim>::Zero();

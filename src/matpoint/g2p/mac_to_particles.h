@@ -20,8 +20,10 @@ void mac_to_particles(const MacGrid<T, dim>& mac, const StepPlan<T, dim>& plan, 
     const bool flip = plan.transfer == Transfer::flip;
     const T r = plan.flip_ratio;
     const T inv_dx = T(1) / mac.dx();
+    const std::vector<char>& fluid = plan.projection_material;  // empty: every particle is fluid
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, p.size(), 256), [&](const tbb::blocked_range<std::size_t>& range) {
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
+            if (!fluid.empty() && !fluid[std::size_t(p.material[i])]) continue;  // an MPM body
             Mat<T, dim> C = Mat<T, dim>::Zero();
             Vec<T, dim> v = p.v[i];
             for (int a = 0; a < dim; ++a) {

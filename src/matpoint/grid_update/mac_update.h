@@ -110,16 +110,18 @@ inline double quadratic_bspline_cdf(double s) {
 }
 
 /// Fluid density at the cell centres from the particle masses with the quadratic B-spline,
-/// rho_c = sum_p w_cp m_p / dx^dim / W_c [kg/m^3], for every active cell. W_c is the part of the
+/// rho_c = sum_p w_cp m_p / dx^dim / W_c [kg/m^3], for every active cell (fluid: per material,
+/// which particles count; empty: all). W_c is the part of the
 /// kernel inside the domain, prod_a (F(d_lo) + F(d_hi) - 1) with d the distances [cells] from the
 /// centre to the two walls of axis a: without it a full cell next to a wall would read 1/6 light
 /// (a Shepard correction for the walls; colliders are not corrected).
 template <class T, int dim>
-std::vector<T> cell_densities(const MacGrid<T, dim>& mac, const ParticleSet<T, dim>& p) {
+std::vector<T> cell_densities(const MacGrid<T, dim>& mac, const ParticleSet<T, dim>& p, const std::vector<char>& fluid = {}) {
     std::vector<T> rho(mac.size(), T(0));
     T cell_volume = T(1);
     for (int a = 0; a < dim; ++a) cell_volume *= mac.dx();
     for (std::size_t i = 0; i < p.size(); ++i) {
+        if (!fluid.empty() && !fluid[std::size_t(p.material[i])]) continue;
         const Vec<T, dim> q = (p.x[i] - mac.domain_min()) / mac.dx() - Vec<T, dim>::Constant(T(0.5));
         const Stencil<QuadraticKernel, T, dim> s(q);
         for_each_stencil_offset<QuadraticKernel::support, dim>([&](const IVec<dim>& o) {
@@ -158,15 +160,28 @@ std::vector<T> surface_distances(const MacGrid<T, dim>& mac, const std::vector<T
     return s;
 }
 
-/// Fluid volume [m^dim] as sum_c min(1, rho_c / rho0) dx^dim: particles packed closer than at
-/// rest count as lost volume, which is what particle drift does to an incompressible liquid.
+/// Fluid volume [m^dim]: per cell the liquid's share 1/2 + s (clamped to [0, 1]), s the distance
+/// [cells] from the centre to the surface from its density, s = F^-1(min(1, rho / rho0)) (as in
+/// surface_distances): a full cell counts 1, a flat surface through a cell its filled fraction, and a
+/// region whose particles drifted apart still counts as occupied space (a sum of rho / rho0 would
+/// only return the mass). Particles packed closer than at rest do not count extra, so drift in either
+/// direction shows as a change.
 template <class T, int dim>
 double fluid_volume(const MacGrid<T, dim>& mac, const std::vector<T>& rho, T rho0) {
     double cell_volume = 1;
     for (int a = 0; a < dim; ++a) cell_volume *= double(mac.dx());
     double v = 0;
-    for (std::size_t i = 0; i < mac.size(); ++i)
-        if (mac.label[i] != CellLabel::solid) v += std::min(1.0, double(rho[i] / rho0)) * cell_volume;
+    for (std::size_t i = 0; i < mac.size(); ++i) {
+        if (mac.label[i] == CellLabel::solid) continue;
+        const double f = std::clamp(double(rho[i] / rho0), 0.0, 1.0);
+        if (f <= 0) continue;
+        double lo = -1.5, hi = 1.5;
+        for (int it = 0; it < 40; ++it) {
+            const double mid = 0.5 * (lo + hi);
+            (quadratic_bspline_cdf(mid) < f ? lo : hi) = mid;
+        }
+        v += std::clamp(0.5 + 0.5 * (lo + hi), 0.0, 1.0) * cell_volume;
+    }
     return v;
 }
 

@@ -7,9 +7,10 @@
 /// minus lower), and for each fluid cell i
 ///   n_i q_i - sum_{fluid neighbours j} q_j = dx (s_i - div_i),
 /// n_i the number of non-solid neighbours (fluid or air). The matrix is symmetric positive
-/// definite as soon as one fluid cell touches air; a closed box full of fluid (no air) has the
-/// constant null space: the right-hand side is made mean-free and the first fluid cell pinned at
-/// q = 0, which leaves the solution unique and every other equation exact.
+/// definite as soon as every connected group of fluid cells touches air; a group that does not (a
+/// closed box full of fluid, a pocket sealed by a solid) has the constant null space: its
+/// right-hand side is made mean-free and its first cell pinned at q = 0, which leaves the solution
+/// unique and every other equation exact.
 ///
 /// Preconditioned CG with modified incomplete Cholesky MIC(0) (tau = 0.97, safety sigma = 0.25),
 /// in the cells' storage order (Morton): IC needs only a fixed order, not the lexicographic one.
@@ -46,7 +47,24 @@ struct PoissonSystem {
     std::vector<std::int32_t> neighbours;  ///< 2 dim per unknown, -1 where none
     std::vector<double> diag;
     int width = 0;  ///< 2 dim
+    /// Connected groups of fluid cells that touch no air (a closed box, a pocket sealed by
+    /// solids): each has the constant null space, so its first cell is pinned at q = 0 and its
+    /// right-hand side made mean-free. component: per unknown, the index into `closed`, or -1.
+    std::vector<std::int32_t> component;
+    std::vector<std::int32_t> closed;  ///< pinned unknown of each closed group
     bool pinned = false;
+
+    /// Makes b compatible: mean-free over each closed group, 0 at its pinned cell.
+    void make_compatible(std::vector<double>& b) const {
+        if (closed.empty()) return;
+        std::vector<double> sum(closed.size(), 0.0);
+        std::vector<double> count(closed.size(), 0.0);
+        for (std::size_t k = 0; k < b.size(); ++k)
+            if (component[k] >= 0) sum[std::size_t(component[k])] += b[k], count[std::size_t(component[k])] += 1;
+        for (std::size_t k = 0; k < b.size(); ++k)
+            if (component[k] >= 0) b[k] -= sum[std::size_t(component[k])] / count[std::size_t(component[k])];
+        for (std::int32_t k : closed) b[std::size_t(k)] = 0;
+    }
 
     void multiply(const std::vector<double>& x, std::vector<double>& y) const {
         for (std::size_t k = 0; k < cell.size(); ++k) {
@@ -77,7 +95,7 @@ PoissonSystem poisson_system(const MacGrid<T, dim>& mac, const std::vector<T>& s
     const std::size_t n = P.cell.size();
     P.neighbours.assign(n * std::size_t(P.width), -1);
     P.diag.assign(n, 0.0);
-    bool touches_air = false;
+    std::vector<char> air_neighbour(n, 0);
     for (std::size_t k = 0; k < n; ++k) {
         const std::size_t i = std::size_t(P.cell[k]);
         for (int a = 0; a < dim; ++a)
@@ -92,19 +110,46 @@ PoissonSystem poisson_system(const MacGrid<T, dim>& mac, const std::vector<T>& s
                     P.neighbours[k * std::size_t(P.width) + std::size_t(2 * a + s)] = P.unknown[std::size_t(j)];
                 } else {
                     P.diag[k] += 1.0 / surface_theta(surface, i);
-                    touches_air = true;
+                    air_neighbour[k] = 1;
                 }
             }
     }
-    if (!touches_air && n > 0) {
-        // Pin unknown 0 (q = 0): its neighbours see it as a Dirichlet cell.
-        P.pinned = true;
+    // Connected groups (flood fill in unknown order: deterministic) without air are closed.
+    std::vector<std::int32_t> group(n, -1), stack;
+    std::int32_t groups = 0;
+    P.component.assign(n, -1);
+    for (std::size_t k0 = 0; k0 < n; ++k0) {
+        if (group[k0] >= 0) continue;
+        std::vector<std::int32_t> members;
+        bool air = false;
+        stack.assign(1, std::int32_t(k0));
+        group[k0] = groups;
+        while (!stack.empty()) {
+            const std::int32_t k = stack.back();
+            stack.pop_back();
+            members.push_back(k);
+            air = air || air_neighbour[std::size_t(k)];
+            for (int m = 0; m < P.width; ++m) {
+                const std::int32_t j = P.neighbours[std::size_t(k) * std::size_t(P.width) + std::size_t(m)];
+                if (j >= 0 && group[std::size_t(j)] < 0) group[std::size_t(j)] = groups, stack.push_back(j);
+            }
+        }
+        ++groups;
+        if (air) continue;
+        const std::int32_t pin = *std::min_element(members.begin(), members.end());
+        for (std::int32_t k : members) P.component[std::size_t(k)] = std::int32_t(P.closed.size());
+        P.closed.push_back(pin);
+    }
+    // Pin: the pinned unknown decouples (q = 0), its neighbours see it as a Dirichlet cell.
+    std::vector<char> is_pin(n, 0);
+    for (std::int32_t k : P.closed) is_pin[std::size_t(k)] = 1;
+    P.pinned = !P.closed.empty();
+    if (P.pinned)
         for (std::size_t k = 0; k < n; ++k)
             for (int m = 0; m < P.width; ++m) {
                 std::int32_t& j = P.neighbours[k * std::size_t(P.width) + std::size_t(m)];
-                if (j == 0 || (k == 0 && j >= 0)) j = -1;
+                if (j >= 0 && (is_pin[std::size_t(j)] || is_pin[k])) j = -1;
             }
-    }
     return P;
 }
 
@@ -261,13 +306,7 @@ SolveReport project_pressure(MacGrid<T, dim>& mac, T rho, T dt, double tolerance
     const double dx = double(mac.dx());
     std::vector<double> b(n);
     for (std::size_t k = 0; k < n; ++k) b[k] = -dx * cell_divergence(mac, std::size_t(P.cell[k]));
-    if (P.pinned) {
-        double mean = 0;
-        for (double e : b) mean += e;
-        mean /= double(n);
-        for (double& e : b) e -= mean;
-        b[0] = 0;  // the pinned cell: decoupled, q = 0
-    }
+    P.make_compatible(b);
     std::vector<double> q;
     const SolveReport rep = solve_poisson(P, b, q, tolerance, max_fluid_face_speed(mac), max_iterations);
     const auto du = pressure_face_change(mac, P, q, surface);
@@ -298,13 +337,7 @@ std::array<std::vector<T>, dim> volume_correction_velocity(const MacGrid<T, dim>
         b[k] = dx * double(source[std::size_t(P.cell[k])]);
         scale = std::max(scale, std::abs(b[k]));
     }
-    if (P.pinned) {
-        double mean = 0;
-        for (double e : b) mean += e;
-        mean /= double(n);
-        for (double& e : b) e -= mean;
-        b[0] = 0;
-    }
+    P.make_compatible(b);
     std::vector<double> q;
     solve_poisson(P, b, q, tolerance, scale, max_iterations);
     return pressure_face_change(mac, P, q, surface);

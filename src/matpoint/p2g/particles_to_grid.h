@@ -70,6 +70,7 @@ void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<
         if constexpr (KeepOld) win.mv_old.fill(Vec<T, dim>::Zero());
         for_each_material_run(p, materials, blocks[pb].begin, blocks[pb].end,
                               [&](const auto& model, const Material<T, dim>& material, std::uint32_t i0, std::uint32_t i1) {
+            if constexpr (is_projection_model<std::decay_t<decltype(model)>>()) return;  // on the MAC grid
             const T dt_over_rho = dt / material.density;  // V0 = m / rho
             for (std::uint32_t i = i0; i < i1; ++i) {
                 const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));

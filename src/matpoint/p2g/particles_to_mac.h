@@ -8,6 +8,7 @@
 ///   m_f = sum_p w_fp m_p,   (m u)_f = sum_p w_fp m_p (v_pa + c_a . (x_f - x_p))
 /// The scatter runs serially in storage order: deterministic, and cheap next to the pressure solve.
 #include <cstdint>
+#include <vector>
 
 #include "matpoint/grid/mac_grid.h"
 #include "matpoint/kernels/bspline.h"
@@ -58,7 +59,9 @@ template <class Kernel, class T, int dim>
 void particles_to_mac(const ParticleSet<T, dim>& p, const StepPlan<T, dim>& plan, MacGrid<T, dim>& mac) {
     const bool apic = plan.transfer == Transfer::apic;
     const T dx = mac.dx();
+    const std::vector<char>& fluid = plan.projection_material;  // empty: every particle is fluid
     for (std::size_t i = 0; i < p.size(); ++i) {
+        if (!fluid.empty() && !fluid[std::size_t(p.material[i])]) continue;
         const T mp = p.m[i];
         for (int a = 0; a < dim; ++a) {
             const Vec<T, dim> c = p.C[i].row(a).transpose();

@@ -32,11 +32,12 @@ Vec<T, dim> mac_velocity(const MacGrid<T, dim>& mac, const Faces& u, const Vec<T
 }
 
 /// Moves the particles by dt through the face field u (mac.u, plus the volume correction where
-/// one runs); returns the storage index of the first particle with a non-finite
+/// one runs); fluid: per material, whether it is advected here (empty: all). Returns the storage index of the first particle with a non-finite
 /// position or velocity (-1: none) and sets max_speed [m/s] from the particle velocities.
 template <class T, int dim, class Faces>
 std::int64_t advect_particles(ParticleSet<T, dim>& p, const MacGrid<T, dim>& mac, const Faces& u, const Domain<T, dim>& domain,
-                              const std::vector<Collider<dim>>& colliders, Advection scheme, double t, T dt, T& max_speed) {
+                              const std::vector<Collider<dim>>& colliders, Advection scheme, double t, T dt, T& max_speed,
+                              const std::vector<char>& fluid = {}) {
     // Keep particles a hair inside the walls so that they stay in the domain's cells.
     const T inset = T(1e-4) * mac.dx();
     const Vec<T, dim> lo = domain.min + Vec<T, dim>::Constant(inset), hi = domain.max - Vec<T, dim>::Constant(inset);
@@ -49,6 +50,7 @@ std::int64_t advect_particles(ParticleSet<T, dim>& p, const MacGrid<T, dim>& mac
             T vmax2 = T(0);
             const std::size_t end = std::min(p.size(), (chunk + 1) * 1024);
             for (std::size_t i = chunk * 1024; i < end; ++i) {
+                if (!fluid.empty() && !fluid[std::size_t(p.material[i])]) continue;  // an MPM body
                 const Vec<T, dim> x0 = p.x[i];
                 Vec<T, dim> x;
                 switch (scheme) {

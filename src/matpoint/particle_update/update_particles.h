@@ -80,6 +80,7 @@ ParticleFailure update_particles(ParticleSet<T, dim>& p, const std::vector<Mater
             for_each_material_run(p, materials, blocks[pb].begin, blocks[pb].end,
                                   [&](const auto& model, const Material<T, dim>&, std::uint32_t i0, std::uint32_t i1) {
                 using Model = std::decay_t<decltype(model)>;
+                if constexpr (is_projection_model<Model>()) return;  // advected on the MAC grid
                 for (std::uint32_t i = i0; i < i1; ++i) {
                     if constexpr (Model::uses_F) {
                         Mat<T, dim> A = dt * p.C[i];

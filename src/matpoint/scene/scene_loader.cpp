@@ -410,14 +410,11 @@ LoadedScene<dim, T> build(json scene, const std::string& file) {
                                       T(J), mat, body);
         }
     }
-    // The projection path runs a scene whose bodies are all incompressible fluids.
+    // Projection fluids next to MPM bodies: one-way coupled (the bodies are moving walls).
     int projected = 0;
     for (const BodyInfo& b : sim.bodies()) projected += sim.materials()[std::size_t(b.material)].projection();
-    if (projected > 0 && projected < int(sim.bodies().size()))
-        root.fail("bodies", "incompressible_fluid (projection) bodies cannot share a scene with MPM bodies yet: "
-                            "use volumetric_fluid for the fluid, or make every body a projection fluid");
-    if (projected == 0 && solver.cfl > 1)
-        throw InputError(file + ": " + cfl_pointer + ": must be at most 1 for explicit MPM, got " + format_number(solver.cfl));
+    if (projected < int(sim.bodies().size()) && solver.cfl > 1)
+        throw InputError(file + ": " + cfl_pointer + ": must be at most 1 with MPM bodies, got " + format_number(solver.cfl));
     // ---- colliders ----------------------------------------------------------------------------
     if (root.has("colliders")) {
         std::vector<JsonReader> colliders = root.object_array("colliders");

@@ -2,6 +2,7 @@
 /// Solver settings from the scene and the StepPlan built once from them: which stages and which
 /// variants run. Nothing in a hot loop reads strings or flags beyond the plan.
 #include <string>
+#include <vector>
 
 #include "matpoint/core/types.h"
 #include "matpoint/kernels/bspline.h"
@@ -63,6 +64,12 @@ struct StepPlan {
     /// gravity, viscosity, pressure projection, G2P, advection) instead of MPM.
     bool projection = false;
     bool viscosity = false;  ///< some projection fluid has viscosity > 0: the implicit solve runs
+    /// Projection fluids and MPM bodies in one scene: MPM runs first, its bodies are moving solid
+    /// boundaries of the fluid (one-way coupling).
+    bool mixed = false;
+    /// Per material, whether it is a projection fluid (only filled for mixed scenes): each path
+    /// skips the other's particles.
+    std::vector<char> projection_material;
     Domain<T, dim> domain;
 };
 

@@ -77,20 +77,28 @@ T Simulation<T, dim>::next_dt(T t_end) const {
 template <class T, int dim>
 void Simulation<T, dim>::advance_one_step(T dt) {
     if (!m_prepared) prepare();
-    if (m_plan.projection) {
+    if (m_plan.projection && !m_plan.mixed) {
         advance_projection(dt);
         return;
     }
     transfer_to_grid(dt);                                                           // (1) P2G
     update_grid(dt);                                                                // (2) grid update
+    // Mixed scenes: the fluid's step, with the MPM bodies as moving walls at their new velocity.
+    T fluid_speed = T(0);
+    const std::int64_t fluid_failed = m_plan.mixed ? project_fluid(dt, fluid_speed) : -1;
     transfer_to_particles();                                                        // (3) G2P
     ParticleFailure f;                                                              // (4) particle update
     {
         StageTimer timer(m_times.particles);
         f = update_particles(m_particles, m_materials, m_grid, m_plan.domain, m_colliders, double(m_time), dt, m_max_speed);
     }
+    m_max_speed = std::max(m_max_speed, fluid_speed);
     m_time += dt;
     ++m_step;
+    if (f.index < 0 && fluid_failed >= 0) {
+        f.index = fluid_failed;
+        f.what = "|v| = " + format_number(double(m_particles.v[std::size_t(fluid_failed)].norm()));
+    }
     if (f.index >= 0) {
         const std::size_t i = std::size_t(f.index);
         const BodyInfo& b = m_bodies[std::size_t(m_particles.body[i])];
@@ -148,11 +156,12 @@ void Simulation<T, dim>::prepare() {
         m_fluid_viscosity = std::max(m_fluid_viscosity, m.dynamic_viscosity());
         ++projection_materials;
     }
-    if (projection_materials > 0 && projection_materials < used)
-        throw SimulationError(
-            "a scene mixes incompressible_fluid (projection) bodies with MPM bodies: not supported yet; "
-            "run every fluid as volumetric_fluid, or every body as a projection fluid");
     m_plan.projection = projection_materials > 0;
+    m_plan.mixed = projection_materials > 0 && projection_materials < used;
+    if (m_plan.mixed) {
+        m_plan.projection_material.resize(m_materials.size());
+        for (std::size_t k = 0; k < m_materials.size(); ++k) m_plan.projection_material[k] = m_materials[k].projection();
+    }
     m_plan.viscosity = m_fluid_viscosity > T(0);
     if (!stores_F()) {
         m_particles.F.clear();
@@ -191,18 +200,37 @@ void Simulation<T, dim>::transfer_to_particles() {
 }
 
 template <class T, int dim>
-void Simulation<T, dim>::advance_projection(T dt) {
+std::int64_t Simulation<T, dim>::project_fluid(T dt, T& max_speed) {
     auto& p = m_particles;
+    const std::vector<char>& fluid = m_plan.projection_material;  // empty: every particle
     const double t = double(m_time);
     ProjectionStats stats;
     std::int64_t failed = -1;
     std::array<std::vector<T>, dim> correction;  // advection-only velocity of the volume correction
+    std::vector<char> mpm_solid;                  // per MAC cell: solid because an MPM body is in it
     dispatch_kernel(m_plan.kernel, [&](auto kernel) {
         using Kernel = decltype(kernel);
         {
             StageTimer timer(m_times.sort);
-            m_mac.rebuild(p.x, Kernel::support);  // sparse: only cells near the fluid
+            if (fluid.empty()) {
+                m_mac.rebuild(p.x, Kernel::support);  // sparse: only cells near the fluid
+            } else {
+                std::vector<Vec<T, dim>> xs;
+                for (std::size_t i = 0; i < p.size(); ++i)
+                    if (fluid[std::size_t(p.material[i])]) xs.push_back(p.x[i]);
+                m_mac.rebuild(xs, Kernel::support);
+            }
             label_cells(m_mac, m_colliders, t + double(dt));
+            if (!fluid.empty()) {
+                // Cells holding an MPM particle are solid, moving with the MPM grid velocity.
+                mpm_solid.assign(m_mac.size(), 0);
+                for (std::size_t i = 0; i < p.size(); ++i) {
+                    if (fluid[std::size_t(p.material[i])]) continue;
+                    const std::int32_t c = m_mac.find(m_mac.cell_of(p.x[i]));
+                    if (c >= 0) m_mac.label[std::size_t(c)] = CellLabel::solid, mpm_solid[std::size_t(c)] = 1;
+                }
+                m_mac.classify_faces();
+            }
         }
         {
             StageTimer timer(m_times.p2g);  // (1)
@@ -221,6 +249,7 @@ void Simulation<T, dim>::advance_projection(T dt) {
                 }
             };
             set_wall_velocities(m_mac, m_colliders, t + double(dt));
+            if (!mpm_solid.empty()) set_mpm_wall_velocities(mpm_solid);
             mark_known(true);
             extrapolate_velocities(m_mac, known, Kernel::support + 1);
             if (m_plan.transfer == Transfer::flip) m_mac.u_old = m_mac.u;
@@ -232,7 +261,7 @@ void Simulation<T, dim>::advance_projection(T dt) {
                 stats.viscosity_iterations = v.iterations;
             }
             std::vector<T> surface, rho;
-            if (m_solver.volume_correction > 0 || m_solver.ghost_fluid) rho = cell_densities(m_mac, p);
+            if (m_solver.volume_correction > 0 || m_solver.ghost_fluid) rho = cell_densities(m_mac, p, fluid);
             if (m_solver.ghost_fluid) surface = surface_distances(m_mac, rho, m_fluid_density);
             const SolveReport r = project_pressure(m_mac, m_fluid_density, dt, m_solver.pressure_tolerance,
                                                    m_solver.pressure_max_iterations, surface);
@@ -243,11 +272,31 @@ void Simulation<T, dim>::advance_projection(T dt) {
                 std::vector<T> source(m_mac.size(), T(0));
                 const T beta = T(m_solver.volume_correction);
                 bool any = false;
-                for (std::size_t i = 0; i < m_mac.size(); ++i)
-                    if (m_mac.label[i] == CellLabel::fluid && rho[i] > m_fluid_density) {
-                        source[i] = beta * (rho[i] / m_fluid_density - T(1)) / dt;
-                        any = true;
+                for (std::size_t i = 0; i < m_mac.size(); ++i) {
+                    if (m_mac.label[i] != CellLabel::fluid) continue;
+                    // Interior cells (fluid or domain walls all around: the density is
+                    // wall-corrected there) both ways, so that particles drifted apart close up
+                    // again; cells near the surface, a collider or an MPM body, whose density reads
+                    // low by nature, only when crowded.
+                    bool interior = true;
+                    for (int a = 0; a < dim && interior; ++a)
+                        for (int side = 0; side < 2; ++side) {
+                            const std::int32_t j = m_mac.neighbour(i, a, side);
+                            if (j < 0) {
+                                interior = false;
+                                break;
+                            }
+                            const CellLabel l = m_mac.label[std::size_t(j)];
+                            if (l == CellLabel::air ||
+                                (l == CellLabel::solid && m_mac.in_domain(m_mac.coords(std::size_t(j)))))
+                                interior = false;
+                        }
+                    const T excess = rho[i] / m_fluid_density - T(1);
+                    if (excess > T(0) || interior) {
+                        source[i] = beta * excess / dt;
+                        any = any || excess != T(0);
                     }
+                }
                 if (any)
                     correction = volume_correction_velocity(m_mac, source, 1e-3, m_solver.pressure_max_iterations, surface);
             }
@@ -260,23 +309,55 @@ void Simulation<T, dim>::advance_projection(T dt) {
         }
         StageTimer timer(m_times.particles);  // (4)
         if (correction[0].empty()) {
-            failed = advect_particles(p, m_mac, m_mac.u, m_plan.domain, m_colliders, m_solver.advection, t, dt, m_max_speed);
+            failed = advect_particles(p, m_mac, m_mac.u, m_plan.domain, m_colliders, m_solver.advection, t, dt, max_speed, fluid);
         } else {
             for (int a = 0; a < dim; ++a)
                 for (std::size_t i = 0; i < m_mac.size(); ++i) correction[a][i] += m_mac.u[a][i];
-            failed = advect_particles(p, m_mac, correction, m_plan.domain, m_colliders, m_solver.advection, t, dt, m_max_speed);
+            failed = advect_particles(p, m_mac, correction, m_plan.domain, m_colliders, m_solver.advection, t, dt, max_speed, fluid);
         }
     });
     m_projection_last = stats;
     m_projection_worst.merge(stats);
+    return failed;
+}
+
+template <class T, int dim>
+void Simulation<T, dim>::set_mpm_wall_velocities(const std::vector<char>& mpm_solid) {
+    // The face's normal velocity from the MPM grid nodes of that face (MAC cell corners are MPM
+    // nodes: node = cell + the sparse grid's padding), averaged over its 2^(dim-1) corners.
+    const int pad = SparseGrid<T, dim>::padding;
+    for (int a = 0; a < dim; ++a)
+        for (std::size_t i = 0; i < m_mac.size(); ++i) {
+            if (m_mac.kind[a][i] != FaceKind::wall) continue;
+            const std::int32_t lo = m_mac.neighbour(i, a, 0);
+            const bool moving = mpm_solid[i] || (lo >= 0 && mpm_solid[std::size_t(lo)]);
+            if (!moving) continue;
+            const IVec<dim> g = m_mac.coords(i) + IVec<dim>::Constant(pad);
+            T u = T(0);
+            int n = 0;
+            for (int c = 0; c < (1 << dim); ++c) {
+                if ((c >> a) & 1) continue;
+                IVec<dim> node = g;
+                for (int b = 0; b < dim; ++b)
+                    if ((c >> b) & 1) node[b] += 1;
+                u += m_grid.node_velocity(node)[a];
+                ++n;
+            }
+            m_mac.u[a][i] = u / T(n);
+        }
+}
+
+template <class T, int dim>
+void Simulation<T, dim>::advance_projection(T dt) {
+    const std::int64_t failed = project_fluid(dt, m_max_speed);
     m_time += dt;
     ++m_step;
     if (failed >= 0) {
         const std::size_t i = std::size_t(failed);
-        const BodyInfo& b = m_bodies[std::size_t(p.body[i])];
+        const BodyInfo& b = m_bodies[std::size_t(m_particles.body[i])];
         throw SimulationError("step " + std::to_string(m_step) + ", t=" + format_number(double(m_time)) +
-                              " s, particle " + std::to_string(p.id[i]) + " (body \"" + b.name +
-                              "\", incompressible_fluid): |v| = " + format_number(double(p.v[i].norm())));
+                              " s, particle " + std::to_string(m_particles.id[i]) + " (body \"" + b.name +
+                              "\", incompressible_fluid): |v| = " + format_number(double(m_particles.v[i].norm())));
     }
 }
 
@@ -286,8 +367,13 @@ double Simulation<T, dim>::fluid_volume() const {
     double v = 0;
     dispatch_kernel(m_plan.kernel, [&](auto kernel) {
         using Kernel = decltype(kernel);
-        mac.rebuild(m_particles.x, Kernel::support);
-        v = matpoint::fluid_volume(mac, cell_densities(mac, m_particles), m_fluid_density);
+        std::vector<char> fluid(m_materials.size());  // (also before the first step)
+        for (std::size_t k = 0; k < m_materials.size(); ++k) fluid[k] = m_materials[k].projection();
+        std::vector<Vec<T, dim>> xs;
+        for (std::size_t i = 0; i < m_particles.size(); ++i)
+            if (fluid[std::size_t(m_particles.material[i])]) xs.push_back(m_particles.x[i]);
+        mac.rebuild(xs, Kernel::support);
+        v = matpoint::fluid_volume(mac, cell_densities(mac, m_particles, fluid), m_fluid_density);
     });
     return v;
 }

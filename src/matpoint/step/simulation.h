@@ -137,13 +137,18 @@ public:
         m_projection_worst = {};
         return s;
     }
-    /// Fluid volume [m^dim] of the particles now: sum over cells of min(1, rho_c / rho0) dx^dim
+    /// Fluid volume [m^dim] of the particles now: per cell the liquid share from its density
     /// (grid_update/mac_update.h).
     double fluid_volume() const;
 
 private:
-    /// The projection-fluid step on the MAC grid.
+    /// The projection-fluid step on the MAC grid (a scene of projection fluids only).
     void advance_projection(T dt);
+    /// The fluid's part of a step (P2G to the MAC grid .. advection) without advancing time;
+    /// returns the first failed particle (-1: none), max_speed of the fluid particles.
+    std::int64_t project_fluid(T dt, T& max_speed);
+    /// Wall faces next to MPM-solid cells take the MPM grid's velocity (one-way coupling).
+    void set_mpm_wall_velocities(const std::vector<char>& mpm_solid);
     /// (2) Grid update: velocities, gravity, walls, colliders.
     void update_grid(T dt);
 
