@@ -135,7 +135,8 @@ public:
     }
     /// Neighbour of cell i along axis a: side 0 is g - e_a, side 1 is g + e_a; -1 when inactive.
     std::int32_t neighbour(std::size_t i, int a, int side) const { return m_neighbours[(i * dim + a) * 2 + side]; }
-    /// Whether the cell with this key holds a particle (the keys of rebuild's particle cells).
+    /// Keys of the cells that hold a particle (sorted), and the key of cell i: label_cells
+    /// marks fluid cells by looking these up.
     const std::vector<std::uint64_t>& particle_cell_keys() const { return m_particle_cell_keys; }
     std::uint64_t key_of(std::size_t i) const { return m_keys[i]; }
 

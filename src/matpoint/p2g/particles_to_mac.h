@@ -53,7 +53,7 @@ void for_each_face_node(const MacGrid<T, dim>& mac, const Vec<T, dim>& x, int a,
     }
 }
 
-/// Scatters mass and momentum of the particles in [begin, end) to the faces; the face
+/// Scatters mass and momentum of the (fluid) particles to the faces; the face
 /// velocities become momentum / mass where mass > 0 (0 elsewhere), and weight keeps the mass.
 template <class Kernel, class T, int dim>
 void particles_to_mac(const ParticleSet<T, dim>& p, const StepPlan<T, dim>& plan, MacGrid<T, dim>& mac) {

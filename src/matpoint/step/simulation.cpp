@@ -9,13 +9,13 @@
 #include "matpoint/core/format.h"
 #include "matpoint/g2p/grid_to_particles.h"
 #include "matpoint/g2p/mac_to_particles.h"
+#include "matpoint/grid_update/grid_update.h"
 #include "matpoint/grid_update/mac_update.h"
 #include "matpoint/grid_update/pressure_projection.h"
 #include "matpoint/grid_update/viscosity.h"
+#include "matpoint/p2g/particles_to_grid.h"
 #include "matpoint/p2g/particles_to_mac.h"
 #include "matpoint/particle_update/advect_particles.h"
-#include "matpoint/grid_update/grid_update.h"
-#include "matpoint/p2g/particles_to_grid.h"
 #include "matpoint/particle_update/update_particles.h"
 
 namespace matpoint {
