@@ -11,6 +11,8 @@
 #include <iostream>
 #include <sstream>
 
+#include <tbb/global_control.h>
+
 #include "../helpers.h"
 #include "matpoint/grid_update/pressure_projection.h"
 #include "matpoint/step/simulation.h"
@@ -302,4 +304,21 @@ TEST_CASE("projection: an MPM block sinking into projection water raises its lev
     CHECK(block_bottom < 0.02);  // down on the floor (within two cells; the sticky band stops it there)
     CHECK(block_top < 0.11);
     CHECK(after == Approx(0.125).margin(0.005));
+}
+
+TEST_CASE("projection: bitwise identical particles for 1, 2 and 8 threads", "[projection][2d]") {
+    auto run = [](int threads) {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, threads);
+        SolverSettings s;
+        s.transfer = Transfer::flip;
+        Simulation<double, 2> sim = fluid_scene<2>(Vec<double, 2>(0.4, 0.3), 0.01, Vec<double, 2>(0.1, 0.2), s, 1e-3);
+        sim.advance_to(0.1);
+        return sim.particles();
+    };
+    const ParticleSet<double, 2> a = run(1), b = run(2), c = run(8);
+    CHECK(a.x == b.x);
+    CHECK(a.v == b.v);
+    CHECK(a.C == b.C);
+    CHECK(a.x == c.x);
+    CHECK(a.v == c.v);
 }
