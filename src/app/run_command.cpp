@@ -30,7 +30,7 @@ namespace {
 
 constexpr const char* usage =
     "usage: matpoint COMMAND [options]   (matpoint COMMAND --help for each)\n"
-    "  run SCENE.json [--out DIR] [--set /json/pointer=VALUE]... [--threads N] [--quiet]\n"
+    "  run SCENE.json [--out DIR] [--force] [--set /json/pointer=VALUE]... [--threads N] [--quiet]\n"
     "  validate SCENE.json [--set ...]   check everything without simulating\n"
     "  bench SCENE.json [--steps N] [--threads N]   throughput and time per stage\n"
     "  info CACHE.h5                     frames, particles, attributes, time span of a cache\n"
@@ -40,9 +40,10 @@ constexpr const char* usage =
     "exit codes: 0 done, 1 internal error, 2 bad input, 3 simulation failed, 4 output not writable\n";
 
 constexpr const char* run_help =
-    "usage: matpoint run SCENE.json [--out DIR] [--set /json/pointer=VALUE]... [--threads N] [--quiet]\n"
+    "usage: matpoint run SCENE.json [--out DIR] [--force] [--set /json/pointer=VALUE]... [--threads N] [--quiet]\n"
     "Simulates SCENE and writes DIR/particles.h5, particles.xdmf, stats.csv, scene.resolved.json\n"
-    "(DIR defaults to out/<scene name>). --set replaces the value at a JSON pointer before validation;\n"
+    "(DIR defaults to out/<scene name>); a DIR holding an earlier run's output is only overwritten\n"
+    "with --force. --set replaces the value at a JSON pointer before validation;\n"
     "VALUE is JSON, or a plain string where it is not valid JSON. --threads limits oneTBB's threads.\n"
     "--quiet: no progress. Exit codes: 0 done, 2 bad input, 3 simulation failed, 4 output not writable.\n";
 constexpr const char* validate_help =
@@ -178,6 +179,8 @@ int parse_run_options(const std::vector<std::string>& args, std::size_t first, R
             o.steps = int(n);
         } else if (a == "--quiet") {
             o.quiet = true;
+        } else if (a == "--force") {
+            o.force = true;
         } else if (a == "--help" || a == "-h") {
             o.help = true;
         } else if (!a.empty() && a[0] == '-') {
@@ -202,6 +205,13 @@ int run_scene(const RunOptions& o) {
     return std::visit(
         [&](auto& s) {
             const fs::path out = o.out.empty() ? fs::path("out") / s.info.name : fs::path(o.out);
+            if (!o.force)
+                for (const char* name : {"particles.h5", "particles.xdmf", "stats.csv", "scene.resolved.json"}) {
+                    std::error_code ec;
+                    if (fs::exists(out / name, ec))
+                        throw InputError(out.string() + ": holds the output of an earlier run (" + name +
+                                         "); pass --force to overwrite it");
+                }
             return run_loaded(s, o, out);
         },
         scene);

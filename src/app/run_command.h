@@ -12,6 +12,7 @@ struct RunOptions {
     std::vector<std::string> overrides;
     int threads = 0;  ///< 0: all cores
     bool quiet = false;
+    bool force = false;  ///< run: overwrite the output of an earlier run in DIR
     bool help = false;
     int steps = 100;  ///< bench
 };

@@ -220,3 +220,19 @@ TEST_CASE("end to end: scene.resolved.json reruns the same simulation bit for bi
     CHECK(fa.velocity == fb.velocity);
     CHECK(fa.J == fb.J);
 }
+
+TEST_CASE("end to end: an earlier run's output is not overwritten without --force", "[app][2d]") {
+    const fs::path scene = write_scene("matpoint_force.json", small_scene);
+    const fs::path out = fs::temp_directory_path() / "matpoint_force_out";
+    fs::remove_all(out);
+    std::string err;
+    REQUIRE(run_matpoint("run " + scene.string() + " --quiet --out " + out.string(), &err) == 0);
+    const auto written = fs::last_write_time(out / "particles.h5");
+    CHECK(run_matpoint("run " + scene.string() + " --quiet --out " + out.string(), &err) == 2);
+    CHECK(err == "matpoint: error: " + out.string() +
+                     ": holds the output of an earlier run (particles.h5); pass --force to overwrite it\n");
+    CHECK(fs::last_write_time(out / "particles.h5") == written);
+    CHECK(frame_count((out / "particles.h5").string()) == 3);
+    CHECK(run_matpoint("run " + scene.string() + " --quiet --force --out " + out.string(), &err) == 0);
+    CHECK(frame_count((out / "particles.h5").string()) == 3);
+}
