@@ -1,8 +1,10 @@
 #include "run_command.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -28,6 +30,36 @@ namespace fs = std::filesystem;
 
 namespace {
 
+std::atomic<bool> g_interrupted{false};
+std::atomic<int> g_signal{0};
+
+extern "C" void on_interrupt(int sig) {
+    g_signal.store(sig);
+    g_interrupted.store(true);  // lock-free atomics: async-signal-safe
+}
+
+/// SIGINT and SIGTERM set g_interrupted while a run writes frames; a second signal acts as
+/// usual (SA_RESETHAND), so a stuck run can still be stopped.
+struct InterruptGuard {
+    struct sigaction old_int {}, old_term {};
+    InterruptGuard() {
+        g_interrupted.store(false);
+        struct sigaction sa {};
+        sa.sa_handler = on_interrupt;
+        sigemptyset(&sa.sa_mask);
+        sa.sa_flags = SA_RESETHAND;
+        sigaction(SIGINT, &sa, &old_int);
+        sigaction(SIGTERM, &sa, &old_term);
+    }
+    ~InterruptGuard() {
+        sigaction(SIGINT, &old_int, nullptr);
+        sigaction(SIGTERM, &old_term, nullptr);
+    }
+    InterruptGuard(const InterruptGuard&) = delete;
+    InterruptGuard& operator=(const InterruptGuard&) = delete;
+};
+
+
 constexpr const char* usage =
     "usage: matpoint COMMAND [options]   (matpoint COMMAND --help for each)\n"
     "  run SCENE.json [--out DIR] [--force] [--set /json/pointer=VALUE]... [--threads N] [--quiet]\n"
@@ -45,7 +77,8 @@ constexpr const char* run_help =
     "(DIR defaults to out/<scene name>); a DIR holding an earlier run's output is only overwritten\n"
     "with --force. --set replaces the value at a JSON pointer before validation;\n"
     "VALUE is JSON, or a plain string where it is not valid JSON. --threads limits oneTBB's threads.\n"
-    "--quiet: no progress. Exit codes: 0 done, 2 bad input, 3 simulation failed, 4 output not writable.\n";
+    "--quiet: no progress. Exit codes: 0 done, 2 bad input, 3 simulation failed, 4 output not writable,\n"
+    "130 interrupted (SIGINT/SIGTERM: the step in progress is finished and written as the last frame).\n";
 constexpr const char* validate_help =
     "usage: matpoint validate SCENE.json [--set /json/pointer=VALUE]...\n"
     "Reads and checks the scene as run would, samples the bodies, and prints particles per body,\n"
@@ -127,12 +160,13 @@ int run_loaded(LoadedScene<dim, T>& scene, const RunOptions& o, const fs::path& 
     if (!o.quiet)
         std::fprintf(stderr, "matpoint: %s, %dD, %zu particles, %d frames to t = %s s\n", scene.info.name.c_str(), dim,
                      sim.particles().size(), frames, format_number(scene.info.end_time).c_str());
+    const InterruptGuard interrupts;  // SIGINT / SIGTERM: finish the step, write it, exit 130
     for (int f = 1; f <= frames; ++f) {
         const double t_frame = std::min(scene.info.end_time, f * frame_dt);
         const auto t0 = std::chrono::steady_clock::now();
         StepSummary s;
         try {
-            s = sim.advance_to(t_frame);
+            s = sim.advance_to(t_frame, &g_interrupted);
         } catch (const SimulationError& e) {
             std::fprintf(stderr, "matpoint: simulation failed: %s (frames 0..%d in %s are intact)\n", e.what(), f - 1,
                          out.string().c_str());
@@ -143,6 +177,13 @@ int run_loaded(LoadedScene<dim, T>& scene, const RunOptions& o, const fs::path& 
         total_wall += wall;
         cache.write_frame(f, make_frame_data(sim.particles(), double(sim.time())));
         stats.write_row(f, stats_values(sim, s, wall));
+        if (g_interrupted.load()) {
+            // The last frame holds the state where the step ended (its time is not a frame time).
+            std::fprintf(stderr, "\nmatpoint: interrupted by %s at step %ld, t = %s s: frames 0..%d in %s are intact\n",
+                         g_signal.load() == SIGTERM ? "SIGTERM" : "SIGINT", sim.step_index(),
+                         format_number(double(sim.time())).c_str(), f, out.string().c_str());
+            return 130;
+        }
         if (!o.quiet) progress.frame(f, frames, double(sim.time()), s, wall, total_wall);
     }
     const double rate = total_wall > 0 ? double(total_steps) * double(sim.particles().size()) / total_wall : 0;

@@ -4,7 +4,9 @@
 
 #include <hdf5.h>
 
+#include <csignal>
 #include <cstdlib>
+#include <sys/wait.h>
 #include <unistd.h>
 #include <algorithm>
 #include <filesystem>
@@ -235,4 +237,48 @@ TEST_CASE("end to end: an earlier run's output is not overwritten without --forc
     CHECK(frame_count((out / "particles.h5").string()) == 3);
     CHECK(run_matpoint("run " + scene.string() + " --quiet --force --out " + out.string(), &err) == 0);
     CHECK(frame_count((out / "particles.h5").string()) == 3);
+}
+
+TEST_CASE("end to end: SIGINT and SIGTERM finish the step, write it as the last frame and exit 130", "[app][2d]") {
+    const fs::path scene = write_scene("matpoint_signal.json", R"({
+      "dim": 2, "domain": {"min": [0, 0], "max": [0.5, 0.5]}, "dx": 0.0125, "gravity": [0, -9.81],
+      "end_time": 100.0, "frame_rate": 100,
+      "bodies": [{"name": "water", "material": "water_fast", "shape": {"type": "box", "min": [0, 0], "max": [0.2, 0.3]}}]
+    })");
+    for (int sig : {SIGINT, SIGTERM}) {
+        const fs::path out = fs::temp_directory_path() / ("matpoint_signal_out_" + std::to_string(sig));
+        const fs::path log = fs::temp_directory_path() / ("matpoint_signal_err_" + std::to_string(sig) + ".txt");
+        fs::remove_all(out);
+        const pid_t pid = fork();
+        REQUIRE(pid >= 0);
+        if (pid == 0) {
+            if (!std::freopen(log.c_str(), "w", stderr) || !std::freopen("/dev/null", "w", stdout)) _exit(99);
+            execl(MATPOINT_BINARY, MATPOINT_BINARY, "run", scene.c_str(), "--quiet", "--out", out.c_str(), nullptr);
+            _exit(98);
+        }
+        // Wait until a few frames are written (stats.csv rows), then signal.
+        for (int tries = 0; tries < 600; ++tries) {
+            std::ifstream in(out / "stats.csv");
+            int rows = 0;
+            for (std::string line; std::getline(in, line);) ++rows;
+            if (rows >= 4) break;
+            usleep(50000);
+        }
+        kill(pid, sig);
+        int status = 0;
+        waitpid(pid, &status, 0);
+        REQUIRE(WIFEXITED(status));
+        CHECK(WEXITSTATUS(status) == 130);
+        std::ifstream in(log);
+        std::stringstream err;
+        err << in.rdbuf();
+        INFO(err.str());
+        CHECK(err.str().find(std::string("matpoint: interrupted by ") + (sig == SIGINT ? "SIGINT" : "SIGTERM")) !=
+              std::string::npos);
+        const int frames = frame_count((out / "particles.h5").string());
+        CHECK(frames >= 4);
+        const FrameData last = read_frame((out / "particles.h5").string(), frames - 1);
+        CHECK(last.time < 100.0);
+        CHECK(last.n > 0);
+    }
 }

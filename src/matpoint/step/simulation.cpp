@@ -109,10 +109,10 @@ void Simulation<T, dim>::advance_one_step(T dt) {
 }
 
 template <class T, int dim>
-StepSummary Simulation<T, dim>::advance_to(T t_end) {
+StepSummary Simulation<T, dim>::advance_to(T t_end, const std::atomic<bool>* stop) {
     StepSummary s;
     s.dt_min = std::numeric_limits<double>::infinity();
-    while (m_time < t_end) {
+    while (m_time < t_end && !(stop && stop->load())) {
         const T dt = next_dt(t_end);
         if (!(dt > T(0))) break;
         advance_one_step(dt);

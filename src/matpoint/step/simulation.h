@@ -2,6 +2,7 @@
 /// The simulation state and its time stepping: one explicit MPM step as the data flow
 /// particles -> P2G -> grid update -> G2P -> particle update, and the adaptive time step.
 #include <algorithm>
+#include <atomic>
 #include <string>
 #include <vector>
 
@@ -92,8 +93,8 @@ public:
     T next_dt(T t_end) const;
     /// One explicit MPM step of size dt. Throws SimulationError when a particle fails a check.
     void advance_one_step(T dt);
-    /// Steps until time() == t_end.
-    StepSummary advance_to(T t_end);
+    /// Steps until time() == t_end, or until *stop becomes true (checked after each step).
+    StepSummary advance_to(T t_end, const std::atomic<bool>* stop = nullptr);
 
     // ---- state --------------------------------------------------------------------------------
     const ParticleSet<T, dim>& particles() const { return m_particles; }
