@@ -282,3 +282,33 @@ TEST_CASE("end to end: SIGINT and SIGTERM finish the step, write it as the last 
         CHECK(last.n > 0);
     }
 }
+
+TEST_CASE("end to end: past the file-size limit the run stops with exit 4 and one line, earlier frames intact",
+          "[app][2d]") {
+    const fs::path scene = write_scene("matpoint_full.json", R"({
+      "dim": 2, "domain": {"min": [0, 0], "max": [0.5, 0.5]}, "dx": 0.025, "gravity": [0, -9.81],
+      "end_time": 2.0, "frame_rate": 20,
+      "bodies": [{"name": "water", "material": "water_fast", "shape": {"type": "box", "min": [0, 0], "max": [0.2, 0.2]}}]
+    })");
+    const fs::path out = fs::temp_directory_path() / "matpoint_full_out";
+    const fs::path log = fs::temp_directory_path() / "matpoint_full_err.txt";
+    fs::remove_all(out);
+    // A file-size limit (300 blocks of sh's ulimit) stands in for a full disk (the same check covers
+    // free space).
+    const std::string cmd = "ulimit -f 300; " + std::string(MATPOINT_BINARY) + " run " + scene.string() +
+                            " --quiet --out " + out.string() + " 2> " + log.string() + " > /dev/null";
+    const int status = std::system(cmd.c_str());
+    CHECK(WEXITSTATUS(status) == 4);
+    std::ifstream in(log);
+    std::stringstream buffer;
+    buffer << in.rdbuf();
+    const std::string err = buffer.str();
+    INFO(err);
+    CHECK(err.find("the file-size limit") != std::string::npos);
+    CHECK(std::count(err.begin(), err.end(), '\n') == 1);
+    const int frames = frame_count((out / "particles.h5").string());
+    CHECK(frames >= 2);
+    CHECK(frames < 41);
+    const FrameData last = read_frame((out / "particles.h5").string(), frames - 1);
+    CHECK(last.n == 256);
+}

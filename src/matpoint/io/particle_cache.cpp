@@ -1,5 +1,7 @@
 #include "matpoint/io/particle_cache.h"
 
+#include <sys/resource.h>
+
 #include <hdf5.h>
 
 #include <algorithm>
@@ -9,6 +11,7 @@
 #include <sstream>
 
 #include "matpoint/core/errors.h"
+#include "matpoint/core/format.h"
 
 namespace matpoint {
 
@@ -105,6 +108,25 @@ ParticleCacheWriter::ParticleCacheWriter(const std::string& dir, int dim, double
 
 void ParticleCacheWriter::write_frame(int index, const FrameData& f) {
     const std::string where = m_path + ": frame " + std::to_string(index);
+    // A write that fails half-way can leave the file's metadata unreadable, losing the frames
+    // before it: check first that the frame fits, in free disk space and under the process's
+    // file-size limit (RLIMIT_FSIZE), with room for HDF5's metadata. (Another process filling
+    // the disk between this check and the write is not covered.)
+    {
+        const double per_particle = 2.0 * f.dim * 8 + 8 + 8 + 4 + 8;
+        const double need = double(f.n) * per_particle + 64.0 * 1024;
+        std::error_code ec;
+        const auto space = std::filesystem::space(m_dir, ec);
+        const double size = double(std::filesystem::file_size(m_path, ec));
+        auto mb = [](double b) { return format_number(b / (1024.0 * 1024.0)) + " MiB"; };
+        if (!ec && double(space.available) < need)
+            throw IoError(where + ": not enough disk space (" + mb(need) + " needed, " + mb(double(space.available)) +
+                          " free); frames 0.." + std::to_string(index - 1) + " are intact");
+        struct rlimit lim {};
+        if (getrlimit(RLIMIT_FSIZE, &lim) == 0 && lim.rlim_cur != RLIM_INFINITY && size + need > double(lim.rlim_cur))
+            throw IoError(where + ": the file-size limit (" + mb(double(lim.rlim_cur)) + ") would be exceeded; frames 0.." +
+                          std::to_string(index - 1) + " are intact");
+    }
     {
         H5Handle file(H5Fopen(m_path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
         if (file < 0) throw IoError(m_path + ": cannot open for writing");
