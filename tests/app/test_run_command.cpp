@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <sstream>
 
 #include "matpoint/io/particle_cache.h"
@@ -311,4 +312,50 @@ TEST_CASE("end to end: past the file-size limit the run stops with exit 4 and on
     CHECK(frames < 41);
     const FrameData last = read_frame((out / "particles.h5").string(), frames - 1);
     CHECK(last.n == 256);
+}
+
+TEST_CASE("end to end: SIGKILL at 20 moments leaves particles.h5 readable with every completed frame",
+          "[app][2d]") {
+    // Frames every millisecond of simulated time, so that many kills land in or near a write.
+    const fs::path scene = write_scene("matpoint_kill.json", R"({
+      "dim": 2, "domain": {"min": [0, 0], "max": [0.5, 0.5]}, "dx": 0.0125, "gravity": [0, -9.81],
+      "end_time": 100.0, "frame_rate": 1000,
+      "bodies": [{"name": "water", "material": "water_fast", "shape": {"type": "box", "min": [0, 0], "max": [0.2, 0.3]}}]
+    })");
+    std::mt19937 rng(2026);
+    std::uniform_int_distribution<int> delay_ms(150, 900);
+    int total_frames = 0;
+    for (int k = 0; k < 20; ++k) {
+        const fs::path out = fs::temp_directory_path() / ("matpoint_kill_out_" + std::to_string(getpid()));
+        fs::remove_all(out);
+        const pid_t pid = fork();
+        REQUIRE(pid >= 0);
+        if (pid == 0) {
+            if (!std::freopen("/dev/null", "w", stderr) || !std::freopen("/dev/null", "w", stdout)) _exit(99);
+            execl(MATPOINT_BINARY, MATPOINT_BINARY, "run", scene.c_str(), "--quiet", "--out", out.c_str(), nullptr);
+            _exit(98);
+        }
+        const int ms = delay_ms(rng);
+        usleep(useconds_t(ms) * 1000);
+        kill(pid, SIGKILL);
+        int status = 0;
+        waitpid(pid, &status, 0);
+        INFO("kill " << k << " after " << ms << " ms");
+        if (!fs::exists(out / "particles.h5")) continue;  // killed before the cache was created
+        const std::string h5 = (out / "particles.h5").string();
+        int frames = 0;
+        REQUIRE_NOTHROW(frames = frame_count(h5));
+        for (int f = 0; f < frames; ++f) {
+            FrameData d;
+            REQUIRE_NOTHROW(d = read_frame(h5, f));
+            CHECK(d.n == 1536);
+        }
+        // Each stats row is written after its frame: no row without its frame.
+        std::ifstream in(out / "stats.csv");
+        int rows = -1;
+        for (std::string line; std::getline(in, line);) ++rows;
+        CHECK(frames >= rows);
+        total_frames += frames;
+    }
+    CHECK(total_frames > 20);
 }
