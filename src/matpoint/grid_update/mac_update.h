@@ -10,6 +10,7 @@
 #include "matpoint/colliders/collider.h"
 #include "matpoint/grid/mac_grid.h"
 #include "matpoint/kernels/bspline.h"
+#include "matpoint/p2g/particles_to_mac.h"
 #include "matpoint/particles/particle_set.h"
 
 namespace matpoint {
@@ -123,10 +124,8 @@ std::vector<T> cell_densities(const MacGrid<T, dim>& mac, const ParticleSet<T, d
     for (std::size_t i = 0; i < p.size(); ++i) {
         if (!fluid.empty() && !fluid[std::size_t(p.material[i])]) continue;
         const Vec<T, dim> q = (p.x[i] - mac.domain_min()) / mac.dx() - Vec<T, dim>::Constant(T(0.5));
-        const Stencil<QuadraticKernel, T, dim> s(q);
-        for_each_stencil_offset<QuadraticKernel::support, dim>([&](const IVec<dim>& o) {
-            const std::int32_t c = mac.find(s.base + o);
-            if (c >= 0) rho[std::size_t(c)] += s.weight(o) * p.m[i];
+        for_each_lattice_node<QuadraticKernel>(mac, q, [&](std::size_t c, T w, const Vec<T, dim>&, const IVec<dim>&, const auto&) {
+            rho[c] += w * p.m[i];
         });
     }
     for (std::size_t i = 0; i < mac.size(); ++i) {
@@ -141,6 +140,16 @@ std::vector<T> cell_densities(const MacGrid<T, dim>& mac, const ParticleSet<T, d
     return rho;
 }
 
+/// s with F(s) = f for f in [0, 1] (bisection to 1e-12 cells; F is monotone on [-1.5, 1.5]).
+inline double inverse_quadratic_bspline_cdf(double f) {
+    double lo = -1.5, hi = 1.5;
+    for (int it = 0; it < 40; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        (quadratic_bspline_cdf(mid) < f ? lo : hi) = mid;
+    }
+    return 0.5 * (lo + hi);
+}
+
 /// Distance [cells] from each fluid cell's centre to the free surface, from its density (made with
 /// the quadratic kernel): s = F^-1(rho / rho0), exact for a flat surface, so that a full top cell
 /// of a resting tank gives 0.5 (its upper face). Non-fluid cells get 0.
@@ -149,13 +158,7 @@ std::vector<T> surface_distances(const MacGrid<T, dim>& mac, const std::vector<T
     std::vector<T> s(mac.size(), T(0));
     for (std::size_t i = 0; i < mac.size(); ++i) {
         if (mac.label[i] != CellLabel::fluid) continue;
-        const double f = std::clamp(double(rho[i] / rho0), 0.0, 1.0);
-        double lo = -1.5, hi = 1.5;
-        for (int it = 0; it < 40; ++it) {
-            const double mid = 0.5 * (lo + hi);
-            (quadratic_bspline_cdf(mid) < f ? lo : hi) = mid;
-        }
-        s[i] = T(0.5 * (lo + hi));
+        s[i] = T(inverse_quadratic_bspline_cdf(std::clamp(double(rho[i] / rho0), 0.0, 1.0)));
     }
     return s;
 }
@@ -175,12 +178,7 @@ double fluid_volume(const MacGrid<T, dim>& mac, const std::vector<T>& rho, T rho
         if (mac.label[i] == CellLabel::solid) continue;
         const double f = std::clamp(double(rho[i] / rho0), 0.0, 1.0);
         if (f <= 0) continue;
-        double lo = -1.5, hi = 1.5;
-        for (int it = 0; it < 40; ++it) {
-            const double mid = 0.5 * (lo + hi);
-            (quadratic_bspline_cdf(mid) < f ? lo : hi) = mid;
-        }
-        v += std::clamp(0.5 + 0.5 * (lo + hi), 0.0, 1.0) * cell_volume;
+        v += std::clamp(0.5 + inverse_quadratic_bspline_cdf(f), 0.0, 1.0) * cell_volume;
     }
     return v;
 }

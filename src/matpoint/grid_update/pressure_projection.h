@@ -52,7 +52,6 @@ struct PoissonSystem {
     /// right-hand side made mean-free. component: per unknown, the index into `closed`, or -1.
     std::vector<std::int32_t> component;
     std::vector<std::int32_t> closed;  ///< pinned unknown of each closed group
-    bool pinned = false;
 
     /// Makes b compatible: mean-free over each closed group, 0 at its pinned cell.
     void make_compatible(std::vector<double>& b) const {
@@ -143,8 +142,7 @@ PoissonSystem poisson_system(const MacGrid<T, dim>& mac, const std::vector<T>& s
     // Pin: the pinned unknown decouples (q = 0), its neighbours see it as a Dirichlet cell.
     std::vector<char> is_pin(n, 0);
     for (std::int32_t k : P.closed) is_pin[std::size_t(k)] = 1;
-    P.pinned = !P.closed.empty();
-    if (P.pinned)
+    if (!P.closed.empty())
         for (std::size_t k = 0; k < n; ++k)
             for (int m = 0; m < P.width; ++m) {
                 std::int32_t& j = P.neighbours[k * std::size_t(P.width) + std::size_t(m)];
@@ -268,8 +266,7 @@ double max_fluid_face_speed(const MacGrid<T, dim>& mac) {
     return m;
 }
 
-/// Solves for q on the fluid cells with the right-hand side dx (source - div u) (div from `mac.u`
-/// when with_divergence, else 0) and returns the face changes -(q_hi - q_lo) of the fluid faces.
+/// The face changes -(q_hi - q_lo) of the fluid faces for q on the fluid cells of P.
 template <class T, int dim>
 std::array<std::vector<T>, dim> pressure_face_change(const MacGrid<T, dim>& mac, const PoissonSystem& P,
                                                      const std::vector<double>& q, const std::vector<T>& surface) {
@@ -297,11 +294,10 @@ std::array<std::vector<T>, dim> pressure_face_change(const MacGrid<T, dim>& mac,
 }
 
 /// Projects the fluid face velocities: afterwards div u = 0 on the fluid cells to the tolerance.
-/// Writes mac.pressure [Pa] (rho: the fluid density). surface: see poisson_system.
+/// Writes mac.pressure [Pa] (rho: the fluid density). P: poisson_system(mac, surface).
 template <class T, int dim>
-SolveReport project_pressure(MacGrid<T, dim>& mac, T rho, T dt, double tolerance, int max_iterations = 2000,
-                             const std::vector<T>& surface = {}) {
-    const PoissonSystem P = poisson_system(mac, surface);
+SolveReport project_pressure(MacGrid<T, dim>& mac, const PoissonSystem& P, T rho, T dt, double tolerance,
+                             int max_iterations = 2000, const std::vector<T>& surface = {}) {
     const std::size_t n = P.cell.size();
     const double dx = double(mac.dx());
     std::vector<double> b(n);
@@ -325,10 +321,9 @@ SolveReport project_pressure(MacGrid<T, dim>& mac, T rho, T dt, double tolerance
 /// enters the particle velocities, so that it moves particles apart where they crowd without
 /// feeding back into the flow (a density-based position correction, after Kugelstadt et al. 2019).
 template <class T, int dim>
-std::array<std::vector<T>, dim> volume_correction_velocity(const MacGrid<T, dim>& mac, const std::vector<T>& source,
-                                                           double tolerance, int max_iterations,
-                                                           const std::vector<T>& surface = {}) {
-    const PoissonSystem P = poisson_system(mac, surface);
+std::array<std::vector<T>, dim> volume_correction_velocity(const MacGrid<T, dim>& mac, const PoissonSystem& P,
+                                                           const std::vector<T>& source, double tolerance,
+                                                           int max_iterations, const std::vector<T>& surface = {}) {
     const std::size_t n = P.cell.size();
     const double dx = double(mac.dx());
     std::vector<double> b(n);

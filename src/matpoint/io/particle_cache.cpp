@@ -115,11 +115,12 @@ void ParticleCacheWriter::write_frame(int index, const FrameData& f) {
     {
         const double per_particle = 2.0 * f.dim * 8 + 8 + 8 + 4 + 8;
         const double need = double(f.n) * per_particle + 64.0 * 1024;
-        std::error_code ec;
-        const auto space = std::filesystem::space(m_dir, ec);
-        const double size = double(std::filesystem::file_size(m_path, ec));
+        std::error_code space_ec, size_ec;
+        const auto space = std::filesystem::space(m_dir, space_ec);
+        const std::uintmax_t bytes = std::filesystem::file_size(m_path, size_ec);
+        const double size = size_ec ? 0.0 : double(bytes);
         auto mb = [](double b) { return format_number(b / (1024.0 * 1024.0)) + " MiB"; };
-        if (!ec && double(space.available) < need)
+        if (!space_ec && double(space.available) < need)
             throw IoError(where + ": not enough disk space (" + mb(need) + " needed, " + mb(double(space.available)) +
                           " free); frames 0.." + std::to_string(index - 1) + " are intact");
         struct rlimit lim {};

@@ -8,6 +8,7 @@
 ///   m_f = sum_p w_fp m_p,   (m u)_f = sum_p w_fp m_p (v_pa + c_a . (x_f - x_p))
 /// The scatter runs serially in storage order: deterministic, and cheap next to the pressure solve.
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "matpoint/grid/mac_grid.h"
@@ -25,13 +26,14 @@ Vec<T, dim> face_lattice_position(const MacGrid<T, dim>& mac, const Vec<T, dim>&
     return q;
 }
 
-/// Calls f(cell index, w, (x_f - x_p)/dx, offset o, stencil) for the stencil nodes of component a
-/// of a particle at x. One binary search finds the stencil's first cell, the neighbour table the
-/// others (cells that are not active are skipped; rebuild's reach makes them not occur).
+/// Calls f(cell index, w, (x_i - x_p)/dx, offset o, stencil) for the stencil nodes of a point at
+/// q in a lattice of the MAC grid whose node g is stored with cell g (the a-faces, or the cell
+/// centres). One binary search finds the stencil's first cell, the neighbour table the others
+/// (cells that are not active are skipped; rebuild's reach makes them not occur).
 template <class Kernel, class T, int dim, class F>
-void for_each_face_node(const MacGrid<T, dim>& mac, const Vec<T, dim>& x, int a, F&& f) {
+void for_each_lattice_node(const MacGrid<T, dim>& mac, const Vec<T, dim>& q, F&& f) {
     constexpr int S = Kernel::support;
-    const Stencil<Kernel, T, dim> s(face_lattice_position(mac, x, a));
+    const Stencil<Kernel, T, dim> s(q);
     auto step = [&](std::int32_t c, int axis) { return c >= 0 ? mac.neighbour(std::size_t(c), axis, 1) : -1; };
     auto visit = [&](std::int32_t c, const IVec<dim>& o) {
         if (c >= 0) f(std::size_t(c), s.weight(o), s.offset(o), o, s);
@@ -51,6 +53,12 @@ void for_each_face_node(const MacGrid<T, dim>& mac, const Vec<T, dim>& x, int a,
             }
         }
     }
+}
+
+/// The stencil nodes of velocity component a of a particle at x (see for_each_lattice_node).
+template <class Kernel, class T, int dim, class F>
+void for_each_face_node(const MacGrid<T, dim>& mac, const Vec<T, dim>& x, int a, F&& f) {
+    for_each_lattice_node<Kernel>(mac, face_lattice_position(mac, x, a), std::forward<F>(f));
 }
 
 /// Scatters mass and momentum of the (fluid) particles to the faces; the face

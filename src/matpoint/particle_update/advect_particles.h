@@ -3,9 +3,10 @@
 /// MAC velocity field, interpolated per component with multilinear weights on its face lattice,
 /// by forward Euler, the midpoint rule (RK2) or classical RK4; then kept inside the domain and
 /// out of the colliders (collide_particle).
+#include <algorithm>
 #include <cmath>
-#include <limits>
-#include <string>
+#include <cstdint>
+#include <vector>
 
 #include <tbb/parallel_for.h>
 

@@ -77,19 +77,19 @@ T Simulation<T, dim>::next_dt(T t_end) const {
 template <class T, int dim>
 void Simulation<T, dim>::advance_one_step(T dt) {
     if (!m_prepared) prepare();
-    if (m_plan.projection && !m_plan.mixed) {
-        advance_projection(dt);
-        return;
-    }
-    transfer_to_grid(dt);                                                           // (1) P2G
-    update_grid(dt);                                                                // (2) grid update
-    // Mixed scenes: the fluid's step, with the MPM bodies as moving walls at their new velocity.
     T fluid_speed = T(0);
-    const std::int64_t fluid_failed = m_plan.mixed ? project_fluid(dt, fluid_speed) : -1;
-    transfer_to_particles();                                                        // (3) G2P
-    ParticleFailure f;                                                              // (4) particle update
-    {
-        StageTimer timer(m_times.particles);
+    std::int64_t fluid_failed = -1;
+    ParticleFailure f;
+    if (m_plan.projection && !m_plan.mixed) {
+        fluid_failed = project_fluid(dt, fluid_speed);  // every body is a projection fluid
+        m_max_speed = T(0);
+    } else {
+        transfer_to_grid(dt);  // (1) P2G
+        update_grid(dt);       // (2) grid update
+        // Mixed scenes: the fluid's step, with the MPM bodies as moving walls at their new velocity.
+        if (m_plan.mixed) fluid_failed = project_fluid(dt, fluid_speed);
+        transfer_to_particles();  // (3) G2P
+        StageTimer timer(m_times.particles);  // (4) particle update
         f = update_particles(m_particles, m_materials, m_grid, m_plan.domain, m_colliders, double(m_time), dt, m_max_speed);
     }
     m_max_speed = std::max(m_max_speed, fluid_speed);
@@ -158,10 +158,7 @@ void Simulation<T, dim>::prepare() {
     }
     m_plan.projection = projection_materials > 0;
     m_plan.mixed = projection_materials > 0 && projection_materials < used;
-    if (m_plan.mixed) {
-        m_plan.projection_material.resize(m_materials.size());
-        for (std::size_t k = 0; k < m_materials.size(); ++k) m_plan.projection_material[k] = m_materials[k].projection();
-    }
+    if (m_plan.mixed) m_plan.projection_material = projection_mask();
     m_plan.viscosity = m_fluid_viscosity > T(0);
     if (!stores_F()) {
         m_particles.F.clear();
@@ -212,14 +209,10 @@ std::int64_t Simulation<T, dim>::project_fluid(T dt, T& max_speed) {
         using Kernel = decltype(kernel);
         {
             StageTimer timer(m_times.sort);
-            if (fluid.empty()) {
-                m_mac.rebuild(p.x, Kernel::support);  // sparse: only cells near the fluid
-            } else {
-                std::vector<Vec<T, dim>> xs;
-                for (std::size_t i = 0; i < p.size(); ++i)
-                    if (fluid[std::size_t(p.material[i])]) xs.push_back(p.x[i]);
-                m_mac.rebuild(xs, Kernel::support);
-            }
+            if (fluid.empty())  // sparse: only cells near the fluid
+                m_mac.rebuild(p.x, Kernel::support);
+            else
+                m_mac.rebuild(fluid_positions(fluid), Kernel::support);
             label_cells(m_mac, m_colliders, t + double(dt));
             if (!fluid.empty()) {
                 // Cells holding an MPM particle are solid, moving with the MPM grid velocity.
@@ -263,7 +256,8 @@ std::int64_t Simulation<T, dim>::project_fluid(T dt, T& max_speed) {
             std::vector<T> surface, rho;
             if (m_solver.volume_correction > 0 || m_solver.ghost_fluid) rho = cell_densities(m_mac, p, fluid);
             if (m_solver.ghost_fluid) surface = surface_distances(m_mac, rho, m_fluid_density);
-            const SolveReport r = project_pressure(m_mac, m_fluid_density, dt, m_solver.pressure_tolerance,
+            const PoissonSystem poisson = poisson_system(m_mac, surface);  // for both solves
+            const SolveReport r = project_pressure(m_mac, poisson, m_fluid_density, dt, m_solver.pressure_tolerance,
                                                    m_solver.pressure_max_iterations, surface);
             stats.pressure_iterations = r.iterations;
             stats.pressure_residual = r.residual;
@@ -298,7 +292,8 @@ std::int64_t Simulation<T, dim>::project_fluid(T dt, T& max_speed) {
                     }
                 }
                 if (any)
-                    correction = volume_correction_velocity(m_mac, source, 1e-3, m_solver.pressure_max_iterations, surface);
+                    correction = volume_correction_velocity(m_mac, poisson, source, 1e-3, m_solver.pressure_max_iterations,
+                                                            surface);
             }
             mark_known(false);
             extrapolate_velocities(m_mac, known, Kernel::support + 1);
@@ -348,34 +343,26 @@ void Simulation<T, dim>::set_mpm_wall_velocities(const std::vector<char>& mpm_so
 }
 
 template <class T, int dim>
-void Simulation<T, dim>::advance_projection(T dt) {
-    const std::int64_t failed = project_fluid(dt, m_max_speed);
-    m_time += dt;
-    ++m_step;
-    if (failed >= 0) {
-        const std::size_t i = std::size_t(failed);
-        const BodyInfo& b = m_bodies[std::size_t(m_particles.body[i])];
-        throw SimulationError("step " + std::to_string(m_step) + ", t=" + format_number(double(m_time)) +
-                              " s, particle " + std::to_string(m_particles.id[i]) + " (body \"" + b.name +
-                              "\", incompressible_fluid): |v| = " + format_number(double(m_particles.v[i].norm())));
-    }
+std::vector<char> Simulation<T, dim>::projection_mask() const {
+    std::vector<char> fluid(m_materials.size());
+    for (std::size_t k = 0; k < m_materials.size(); ++k) fluid[k] = m_materials[k].projection();
+    return fluid;
+}
+
+template <class T, int dim>
+std::vector<Vec<T, dim>> Simulation<T, dim>::fluid_positions(const std::vector<char>& fluid) const {
+    std::vector<Vec<T, dim>> xs;
+    for (std::size_t i = 0; i < m_particles.size(); ++i)
+        if (fluid[std::size_t(m_particles.material[i])]) xs.push_back(m_particles.x[i]);
+    return xs;
 }
 
 template <class T, int dim>
 double Simulation<T, dim>::fluid_volume() const {
+    const std::vector<char> fluid = projection_mask();  // (also before the first step)
     MacGrid<T, dim> mac(m_plan.domain.min, m_plan.domain.max, m_dx);
-    double v = 0;
-    dispatch_kernel(m_plan.kernel, [&](auto kernel) {
-        using Kernel = decltype(kernel);
-        std::vector<char> fluid(m_materials.size());  // (also before the first step)
-        for (std::size_t k = 0; k < m_materials.size(); ++k) fluid[k] = m_materials[k].projection();
-        std::vector<Vec<T, dim>> xs;
-        for (std::size_t i = 0; i < m_particles.size(); ++i)
-            if (fluid[std::size_t(m_particles.material[i])]) xs.push_back(m_particles.x[i]);
-        mac.rebuild(xs, Kernel::support);
-        v = matpoint::fluid_volume(mac, cell_densities(mac, m_particles, fluid), m_fluid_density);
-    });
-    return v;
+    mac.rebuild(fluid_positions(fluid), QuadraticKernel::support);  // the densities' kernel
+    return matpoint::fluid_volume(mac, cell_densities(mac, m_particles, fluid), m_fluid_density);
 }
 
 template <class T, int dim>

@@ -143,8 +143,9 @@ public:
     double fluid_volume() const;
 
 private:
-    /// The projection-fluid step on the MAC grid (a scene of projection fluids only).
-    void advance_projection(T dt);
+    /// Per material, whether it is a projection fluid; the positions of those particles.
+    std::vector<char> projection_mask() const;
+    std::vector<Vec<T, dim>> fluid_positions(const std::vector<char>& fluid) const;
     /// The fluid's part of a step (P2G to the MAC grid .. advection) without advancing time;
     /// returns the first failed particle (-1: none), max_speed of the fluid particles.
     std::int64_t project_fluid(T dt, T& max_speed);
