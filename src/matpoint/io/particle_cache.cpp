@@ -131,7 +131,11 @@ void ParticleCacheWriter::write_frame(int index, const FrameData& f) {
     {
         H5Handle file(H5Fopen(m_path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
         if (file < 0) throw IoError(m_path + ": cannot open for writing");
-        H5Handle g(H5Gcreate2(file, frame_name(index).c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+        // Written under a temporary name and renamed once flushed: a kill mid-frame leaves at most
+        // a group that no reader counts as a frame (frame_count stops at the first incomplete one).
+        const char* partial = "/frames/.partial";
+        if (H5Lexists(file, partial, H5P_DEFAULT) > 0) H5Ldelete(file, partial, H5P_DEFAULT);
+        H5Handle g(H5Gcreate2(file, partial, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
         if (g < 0) throw IoError(where + ": cannot create group");
         write_scalar_attribute(g, "time", H5T_NATIVE_DOUBLE, f.time, where);
         const hsize_t n = f.n, d = hsize_t(f.dim);
@@ -141,6 +145,9 @@ void ParticleCacheWriter::write_frame(int index, const FrameData& f) {
         write_dataset(g, "J", H5T_NATIVE_DOUBLE, f.J.data(), n, 0, where);
         write_dataset(g, "material", H5T_NATIVE_INT32, f.material.data(), n, 0, where);
         write_dataset(g, "id", H5T_NATIVE_INT64, f.id.data(), n, 0, where);
+        check(H5Fflush(file, H5F_SCOPE_GLOBAL), where + ": cannot flush (disk full?)");
+        check(H5Lmove(file, partial, file, frame_name(index).c_str(), H5P_DEFAULT, H5P_DEFAULT),
+              where + ": cannot name the frame");
         check(H5Fflush(file, H5F_SCOPE_GLOBAL), where + ": cannot flush (disk full?)");
     }
     m_frames.push_back({index, f.time, f.n});
@@ -199,9 +206,17 @@ int frame_count(const std::string& h5_path) {
     if (file < 0) throw IoError(h5_path + ": cannot open");
     H5Handle g(H5Gopen2(file, "frames", H5P_DEFAULT), H5Gclose);
     if (g < 0) throw IoError(h5_path + ": no /frames group");
-    H5G_info_t info;
-    check(H5Gget_info(g, &info), h5_path + ": cannot read /frames");
-    return int(info.nlinks);
+    // Complete frames only: 000000, 000001, ... up to the first that is missing or cannot be
+    // opened with its last dataset (id), as a kill during a write can leave.
+    int n = 0;
+    while (true) {
+        const std::string name = frame_name(n);
+        if (H5Lexists(file, name.c_str(), H5P_DEFAULT) <= 0) break;
+        H5Handle frame(H5Gopen2(file, name.c_str(), H5P_DEFAULT), H5Gclose);
+        if (frame < 0 || H5Lexists(frame, "id", H5P_DEFAULT) <= 0) break;
+        ++n;
+    }
+    return n;
 }
 
 FrameData read_frame(const std::string& h5_path, int index) {
