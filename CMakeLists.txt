@@ -59,6 +59,7 @@ target_link_libraries(matpoint_core
 
 # ---- io: HDF5 particle cache, XDMF sidecar, stats ------------------------------------------------
 add_library(matpoint_io STATIC
+  src/matpoint/io/checkpoint.cpp
   src/matpoint/io/particle_cache.cpp
   src/matpoint/io/stats_writer.cpp)
 add_library(matpoint::io ALIAS matpoint_io)

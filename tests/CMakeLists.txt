@@ -6,6 +6,7 @@ add_executable(matpoint_tests
   kernels/test_bspline.cpp
   materials/test_models.cpp
   p2g/test_particles_to_grid.cpp
+  particle_update/test_particle_checks.cpp
   step/test_simulation.cpp
   step/test_projection.cpp
   scene/test_scene_loader.cpp

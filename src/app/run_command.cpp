@@ -10,6 +10,7 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include <sys/resource.h>
 #include <unistd.h>
@@ -20,6 +21,7 @@
 #include "matpoint/core/format.h"
 #include "matpoint/core/json_reader.h"
 #include "matpoint/geometry/mesh.h"
+#include "matpoint/io/checkpoint.h"
 #include "matpoint/io/particle_cache.h"
 #include "matpoint/io/stats_writer.h"
 #include "matpoint/scene/scene_loader.h"
@@ -60,9 +62,13 @@ struct InterruptGuard {
 };
 
 
+constexpr int max_retries = 4;  ///< --on-instability retry: halvings of dt per frame
+
 constexpr const char* usage =
     "usage: matpoint COMMAND [options]   (matpoint COMMAND --help for each)\n"
     "  run SCENE.json [--out DIR] [--force] [--set /json/pointer=VALUE]... [--threads N] [--quiet]\n"
+    "      [--on-instability stop|retry] [--checkpoint-every K]\n"
+    "  resume DIR [--threads N]          continue a stopped or killed run from its checkpoint\n"
     "  validate SCENE.json [--set ...]   check everything without simulating\n"
     "  bench SCENE.json [--steps N] [--threads N]   throughput and time per stage\n"
     "  info CACHE.h5                     frames, particles, attributes, time span of a cache\n"
@@ -73,12 +79,23 @@ constexpr const char* usage =
 
 constexpr const char* run_help =
     "usage: matpoint run SCENE.json [--out DIR] [--force] [--set /json/pointer=VALUE]... [--threads N] [--quiet]\n"
+    "                    [--on-instability stop|retry] [--checkpoint-every K]\n"
     "Simulates SCENE and writes DIR/particles.h5, particles.xdmf, stats.csv, scene.resolved.json\n"
     "(DIR defaults to out/<scene name>); a DIR holding an earlier run's output is only overwritten\n"
     "with --force. --set replaces the value at a JSON pointer before validation;\n"
     "VALUE is JSON, or a plain string where it is not valid JSON. --threads limits oneTBB's threads.\n"
     "--quiet: no progress. Exit codes: 0 done, 2 bad input, 3 simulation failed, 4 output not writable,\n"
-    "130 interrupted (SIGINT/SIGTERM: the step in progress is finished and written as the last frame).\n";
+    "130 interrupted (SIGINT/SIGTERM: the step in progress is finished and written as the last frame).\n"
+    "Every step checks v, x, J (against the material's J_min/J_max), domain exits and the energy budget;\n"
+    "--on-instability stop (default) exits 3 at the first failure, retry redoes the frame from its start\n"
+    "with dt halved (up to 4 times; the smaller dt is kept), then stops. --checkpoint-every K writes\n"
+    "DIR/checkpoint.h5 every K frames (default: every frame once the run is estimated to take over a\n"
+    "minute; 0: never) for `matpoint resume DIR`.\n";
+constexpr const char* resume_help =
+    "usage: matpoint resume DIR [--threads N] [--quiet] [--on-instability retry] [--checkpoint-every K]\n"
+    "Continues the stopped, interrupted or killed run in DIR from its last checkpoint (DIR/checkpoint.h5,\n"
+    "or from the start where none was written), with the scene and options it was started with; frames\n"
+    "after the checkpoint are written again. The final frame is bit for bit the uninterrupted run's.\n";
 constexpr const char* validate_help =
     "usage: matpoint validate SCENE.json [--set /json/pointer=VALUE]...\n"
     "Reads and checks the scene as run would, samples the bodies, and prints particles per body,\n"
@@ -100,8 +117,9 @@ constexpr const char* mesh_help =
 /// Progress on stderr: one self-updating line on a terminal, plain log lines otherwise.
 struct Progress {
     bool tty = isatty(fileno(stderr)) != 0;
-    void frame(int f, int frames, double t, const StepSummary& s, double wall, double total_wall) const {
-        const double eta = f > 0 ? total_wall / f * (frames - f) : 0;
+    /// done: frames simulated by this process (a resumed run starts later), for the ETA.
+    void frame(int f, int frames, int done, double t, const StepSummary& s, double wall, double total_wall) const {
+        const double eta = done > 0 ? total_wall / done * (frames - f) : 0;
         const double rate = wall > 0 ? double(s.steps) / wall : 0;
         if (tty) {
             const int width = 24, done = int(std::lround(double(width) * f / frames));
@@ -132,60 +150,113 @@ std::vector<double> stats_values(Simulation<T, dim>& sim, const StepSummary& s, 
     return v;
 }
 
+/// DIR/run.json: how the run was started (for resume) and whether it finished. Written beside
+/// and renamed.
+void write_run_record(const fs::path& out, const RunOptions& o, const std::string& scene, bool finished) {
+    nlohmann::json j = {{"format", "matpoint-run-1"},
+                        {"scene", scene},
+                        {"on_instability", o.retry ? "retry" : "stop"},
+                        {"checkpoint_every", o.checkpoint_every},
+                        {"finished", finished}};
+    const fs::path path = out / "run.json", tmp = out / "run.json.tmp";
+    {
+        std::ofstream f(tmp);
+        f << j.dump(2) << "\n";
+        f.flush();
+        if (!f) throw IoError(tmp.string() + ": cannot write (disk full?)");
+    }
+    std::error_code ec;
+    fs::rename(tmp, path, ec);
+    if (ec) throw IoError(path.string() + ": cannot replace: " + ec.message());
+}
+
+/// Simulates frames first..frames of a loaded scene into `out`; first > 1 continues a run whose
+/// state sim already holds (resume).
 template <int dim, class T>
-int run_loaded(LoadedScene<dim, T>& scene, const RunOptions& o, const fs::path& out) {
+int run_loaded(LoadedScene<dim, T>& scene, const RunOptions& o, const fs::path& out, int first) {
     Simulation<T, dim>& sim = *scene.sim;
     std::vector<std::string> material_names;
     for (const auto& m : sim.materials()) material_names.push_back(m.name);
 
-    std::error_code ec;
-    fs::create_directories(out, ec);
-    if (ec) throw IoError(out.string() + ": cannot create output folder: " + ec.message());
-    {
-        std::ofstream r(out / "scene.resolved.json");
-        r << scene.info.resolved.dump(2) << "\n";
-        if (!r) throw IoError((out / "scene.resolved.json").string() + ": cannot write");
+    std::unique_ptr<ParticleCacheWriter> cache;
+    std::unique_ptr<StatsWriter> stats;
+    if (first > 1) {
+        cache = std::make_unique<ParticleCacheWriter>(out.string(), dim, first);
+        stats = std::make_unique<StatsWriter>((out / "stats.csv").string(), dim, first);
+    } else {
+        std::error_code ec;
+        fs::create_directories(out, ec);
+        if (ec) throw IoError(out.string() + ": cannot create output folder: " + ec.message());
+        fs::remove(checkpoint_path(out.string()), ec);  // an earlier run's (--force)
+        {
+            std::ofstream r(out / "scene.resolved.json");
+            r << scene.info.resolved.dump(2) << "\n";
+            if (!r) throw IoError((out / "scene.resolved.json").string() + ": cannot write");
+        }
+        cache = std::make_unique<ParticleCacheWriter>(out.string(), dim, double(sim.dx()), scene.info.resolved.dump(),
+                                                      material_names);
+        stats = std::make_unique<StatsWriter>((out / "stats.csv").string(), dim);
+        cache->write_frame(0, make_frame_data(sim.particles(), 0.0));
+        stats->write_row(0, stats_values(sim, StepSummary{}, 0.0));
     }
-    ParticleCacheWriter cache(out.string(), dim, double(sim.dx()), scene.info.resolved.dump(), material_names);
-    StatsWriter stats((out / "stats.csv").string(), dim);
-
-    cache.write_frame(0, make_frame_data(sim.particles(), 0.0));
-    stats.write_row(0, stats_values(sim, StepSummary{}, 0.0));
+    write_run_record(out, o, scene.info.file, false);
 
     const double frame_dt = 1.0 / scene.info.frame_rate;
     const int frames = std::max(1, int(std::ceil(scene.info.end_time / frame_dt - 1e-9)));
     long total_steps = 0;
     double total_wall = 0;
+    bool checkpoints = o.checkpoint_every > 0;
     Progress progress;
     if (!o.quiet)
         std::fprintf(stderr, "matpoint: %s, %dD, %zu particles, %d frames to t = %s s\n", scene.info.name.c_str(), dim,
                      sim.particles().size(), frames, format_number(scene.info.end_time).c_str());
     const InterruptGuard interrupts;  // SIGINT / SIGTERM: finish the step, write it, exit 130
-    for (int f = 1; f <= frames; ++f) {
+    for (int f = first; f <= frames; ++f) {
         const double t_frame = std::min(scene.info.end_time, f * frame_dt);
         const auto t0 = std::chrono::steady_clock::now();
         StepSummary s;
-        try {
-            s = sim.advance_to(t_frame, &g_interrupted);
-        } catch (const SimulationError& e) {
-            std::fprintf(stderr, "matpoint: simulation failed: %s (frames 0..%d in %s are intact)\n", e.what(), f - 1,
-                         out.string().c_str());
-            return 3;
+        // --on-instability retry: the frame's start state to roll back to.
+        std::optional<SimulationState<T, dim>> start;
+        if (o.retry) start = sim.state();
+        for (int attempt = 0;; ++attempt) {
+            try {
+                s = sim.advance_to(T(t_frame), &g_interrupted);
+                break;
+            } catch (const SimulationError& e) {
+                if (!o.retry || attempt == max_retries) {
+                    std::fprintf(stderr, "%smatpoint: simulation failed: %s (frames 0..%d in %s are intact)\n",
+                                 o.quiet || progress.tty == false ? "" : "\n", e.what(), f - 1, out.string().c_str());
+                    return 3;
+                }
+                sim.restore(*start);
+                sim.set_dt_scale(sim.dt_scale() / T(2));
+                std::fprintf(stderr, "matpoint: frame %d: %s; retry %d of %d from t = %s s with dt x %s\n", f, e.what(),
+                             attempt + 1, max_retries, format_number(double(sim.time())).c_str(),
+                             format_number(double(sim.dt_scale())).c_str());
+            }
         }
         const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         total_steps += s.steps;
         total_wall += wall;
-        cache.write_frame(f, make_frame_data(sim.particles(), double(sim.time())));
-        stats.write_row(f, stats_values(sim, s, wall));
+        cache->write_frame(f, make_frame_data(sim.particles(), double(sim.time())));
+        stats->write_row(f, stats_values(sim, s, wall));
         if (g_interrupted.load()) {
-            // The last frame holds the state where the step ended (its time is not a frame time).
+            // The last frame holds the state where the step ended (its time is not a frame time);
+            // resume goes back to the last checkpoint, which is at a frame time.
             std::fprintf(stderr, "\nmatpoint: interrupted by %s at step %ld, t = %s s: frames 0..%d in %s are intact\n",
                          g_signal.load() == SIGTERM ? "SIGTERM" : "SIGINT", sim.step_index(),
                          format_number(double(sim.time())).c_str(), f, out.string().c_str());
             return 130;
         }
-        if (!o.quiet) progress.frame(f, frames, double(sim.time()), s, wall, total_wall);
+        // Default: checkpoint every frame once the run is estimated to take more than a minute.
+        if (o.checkpoint_every < 0 && !checkpoints) checkpoints = total_wall / (f - first + 1) * frames > 60.0;
+        const int every = o.checkpoint_every > 0 ? o.checkpoint_every : 1;
+        if (checkpoints && f < frames && f % every == 0) write_checkpoint(out.string(), f, sim.state());
+        if (!o.quiet) progress.frame(f, frames, f - first + 1, double(sim.time()), s, wall, total_wall);
     }
+    write_run_record(out, o, scene.info.file, true);
+    std::error_code ec;
+    fs::remove(checkpoint_path(out.string()), ec);  // the run is complete: nothing to resume
     const double rate = total_wall > 0 ? double(total_steps) * double(sim.particles().size()) / total_wall : 0;
     std::printf("matpoint: wrote %d frames of %zu particles to %s (particles.h5, particles.xdmf, stats.csv); "
                 "%ld steps in %.2f s, %.3g particle-steps/s\n",
@@ -222,6 +293,17 @@ int parse_run_options(const std::vector<std::string>& args, std::size_t first, R
             o.quiet = true;
         } else if (a == "--force") {
             o.force = true;
+        } else if (a == "--on-instability") {
+            const std::string& v = value("--on-instability");
+            if (v != "stop" && v != "retry") throw InputError("--on-instability: expected stop or retry, got " + v);
+            o.retry = v == "retry";
+        } else if (a == "--checkpoint-every") {
+            const std::string& v = value("--checkpoint-every");
+            char* end = nullptr;
+            const long n = std::strtol(v.c_str(), &end, 10);
+            if (!end || *end || n < 0 || n > 1000000)
+                throw InputError("--checkpoint-every: expected a number of frames >= 0, got " + v);
+            o.checkpoint_every = int(n);
         } else if (a == "--help" || a == "-h") {
             o.help = true;
         } else if (!a.empty() && a[0] == '-') {
@@ -247,13 +329,60 @@ int run_scene(const RunOptions& o) {
         [&](auto& s) {
             const fs::path out = o.out.empty() ? fs::path("out") / s.info.name : fs::path(o.out);
             if (!o.force)
-                for (const char* name : {"particles.h5", "particles.xdmf", "stats.csv", "scene.resolved.json"}) {
+                for (const char* name : {"particles.h5", "particles.xdmf", "stats.csv", "scene.resolved.json", "run.json",
+                                         "checkpoint.h5"}) {
                     std::error_code ec;
                     if (fs::exists(out / name, ec))
                         throw InputError(out.string() + ": holds the output of an earlier run (" + name +
-                                         "); pass --force to overwrite it");
+                                         "); pass --force to overwrite it, or `matpoint resume " +
+                                         out.string() + "` to continue it");
                 }
-            return run_loaded(s, o, out);
+            return run_loaded(s, o, out, 1);
+        },
+        scene);
+}
+
+int resume_run(const std::string& dir, const RunOptions& cli) {
+    const fs::path out(dir);
+    const fs::path record_path = out / "run.json";
+    std::ifstream in(record_path);
+    if (!in) throw InputError(dir + ": not a matpoint run folder (no run.json)");
+    nlohmann::json record = nlohmann::json::parse(in, nullptr, false);
+    if (record.is_discarded() || !record.is_object() || record.value("format", "") != "matpoint-run-1")
+        throw InputError(record_path.string() + ": not a matpoint run record");
+    // The first run's options, unless given again here (e.g. `--on-instability retry` to get past
+    // the blow-up that stopped it).
+    RunOptions o = cli;
+    o.retry = cli.retry || record.value("on_instability", "stop") == "retry";
+    if (cli.checkpoint_every < 0) o.checkpoint_every = record.value("checkpoint_every", -1);
+    if (record.value("finished", false)) {
+        std::printf("matpoint: %s: the run is complete; nothing to resume\n", dir.c_str());
+        return 0;
+    }
+    std::unique_ptr<tbb::global_control> threads;
+    if (o.threads > 0)
+        threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, o.threads);
+    // The resolved scene holds every default, material and absolute mesh path of the first run.
+    AnyScene scene = load_scene((out / "scene.resolved.json").string());
+    return std::visit(
+        [&](auto& s) {
+            auto& sim = *s.sim;
+            using Sim = std::decay_t<decltype(sim)>;
+            s.info.file = record.value("scene", s.info.file);
+            int frame = 0;
+            if (fs::exists(checkpoint_path(dir))) {
+                SimulationState<typename Sim::scalar, Sim::dimension> state;
+                read_checkpoint(dir, frame, state);
+                if (state.particles.size() != sim.particles().size())
+                    throw IoError(checkpoint_path(dir) + ": holds " + std::to_string(state.particles.size()) +
+                                  " particles, the scene " + std::to_string(sim.particles().size()));
+                sim.restore(state);
+            }
+            if (!o.quiet)
+                std::fprintf(stderr, "matpoint: resuming %s from frame %d (t = %s s, step %ld)%s\n", dir.c_str(), frame,
+                             format_number(double(sim.time())).c_str(), sim.step_index(),
+                             frame == 0 ? ": no checkpoint, from the start" : "");
+            return run_loaded(s, o, out, frame + 1);
         },
         scene);
 }
@@ -423,6 +552,12 @@ int main_with_args(const std::vector<std::string>& args) {
             parse_run_options(args, 1, o);
             return run_scene(o);
         }
+        if (args[0] == "resume") {
+            if (help) return show(resume_help);
+            if (args.size() < 2) throw InputError("resume: expected the run's folder DIR");
+            parse_run_options(args, 1, o);
+            return resume_run(o.scene, o);
+        }
         if (args[0] == "validate") {
             if (help) return show(validate_help);
             parse_run_options(args, 1, o);
@@ -447,7 +582,7 @@ int main_with_args(const std::vector<std::string>& args) {
             if (args.size() != 3) throw InputError("mesh: expected KIND OUT.obj");
             return write_mesh(args[1], args[2]);
         }
-        throw InputError("unknown command \"" + args[0] + "\" (known: run, validate, bench, info, materials, mesh, help, version)");
+        throw InputError("unknown command \"" + args[0] + "\" (known: run, resume, validate, bench, info, materials, mesh, help, version)");
     } catch (const InputError& e) {
         std::fprintf(stderr, "matpoint: error: %s\n", e.what());
         return 2;

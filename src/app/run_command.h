@@ -13,11 +13,15 @@ struct RunOptions {
     int threads = 0;  ///< 0: all cores
     bool quiet = false;
     bool force = false;  ///< run: overwrite the output of an earlier run in DIR
+    bool retry = false;  ///< --on-instability retry: redo a failed frame with dt halved, up to 4 times
+    int checkpoint_every = -1;  ///< frames between checkpoints; 0 never; -1 every frame once a run is estimated > 60 s
     bool help = false;
     int steps = 100;  ///< bench
 };
 
 int run_scene(const RunOptions& o);
+/// `matpoint resume DIR`: continues the run in DIR from its checkpoint (or from the start).
+int resume_run(const std::string& dir, const RunOptions& o);
 int validate_scene(const RunOptions& o);
 int cache_info(const std::string& path);
 int bench_scene(const RunOptions& o);

@@ -12,6 +12,8 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <string>
+#include <vector>
 #include <sstream>
 
 #include "matpoint/io/particle_cache.h"
@@ -42,6 +44,44 @@ fs::path write_scene(const std::string& name, const std::string& text) {
     const fs::path p = fs::temp_directory_path() / name;
     std::ofstream(p) << text;
     return p;
+}
+
+/// Starts matpoint with args in a child process, stderr to err_log (empty: /dev/null).
+pid_t spawn_matpoint(const std::vector<std::string>& args, const fs::path& err_log = {}) {
+    std::fflush(nullptr);  // or the child's freopen writes the parent's buffered output again
+    const pid_t pid = fork();
+    if (pid != 0) return pid;
+    const char* err = err_log.empty() ? "/dev/null" : err_log.c_str();
+    if (!std::freopen(err, "w", stderr) || !std::freopen("/dev/null", "w", stdout)) _exit(99);
+    std::vector<char*> argv = {const_cast<char*>(MATPOINT_BINARY)};
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(MATPOINT_BINARY, argv.data());
+    _exit(98);
+}
+
+/// Waits (up to 30 s) until out/stats.csv holds `rows` frame rows.
+void wait_for_rows(const fs::path& out, int rows) {
+    for (int tries = 0; tries < 600; ++tries) {
+        std::ifstream in(out / "stats.csv");
+        int n = -1;
+        for (std::string line; std::getline(in, line);) ++n;
+        if (n >= rows) return;
+        usleep(50000);
+    }
+}
+
+int wait_exit(pid_t pid) {
+    int status = 0;
+    waitpid(pid, &status, 0);
+    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+std::string read_text(const fs::path& p) {
+    std::ifstream in(p);
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
 }
 
 const char* small_scene = R"({
@@ -233,7 +273,8 @@ TEST_CASE("end to end: an earlier run's output is not overwritten without --forc
     const auto written = fs::last_write_time(out / "particles.h5");
     CHECK(run_matpoint("run " + scene.string() + " --quiet --out " + out.string(), &err) == 2);
     CHECK(err == "matpoint: error: " + out.string() +
-                     ": holds the output of an earlier run (particles.h5); pass --force to overwrite it\n");
+                     ": holds the output of an earlier run (particles.h5); pass --force to overwrite it, or `matpoint "
+                     "resume " + out.string() + "` to continue it\n");
     CHECK(fs::last_write_time(out / "particles.h5") == written);
     CHECK(frame_count((out / "particles.h5").string()) == 3);
     CHECK(run_matpoint("run " + scene.string() + " --quiet --force --out " + out.string(), &err) == 0);
@@ -250,31 +291,14 @@ TEST_CASE("end to end: SIGINT and SIGTERM finish the step, write it as the last 
         const fs::path out = fs::temp_directory_path() / ("matpoint_signal_out_" + std::to_string(sig));
         const fs::path log = fs::temp_directory_path() / ("matpoint_signal_err_" + std::to_string(sig) + ".txt");
         fs::remove_all(out);
-        const pid_t pid = fork();
-        REQUIRE(pid >= 0);
-        if (pid == 0) {
-            if (!std::freopen(log.c_str(), "w", stderr) || !std::freopen("/dev/null", "w", stdout)) _exit(99);
-            execl(MATPOINT_BINARY, MATPOINT_BINARY, "run", scene.c_str(), "--quiet", "--out", out.c_str(), nullptr);
-            _exit(98);
-        }
-        // Wait until a few frames are written (stats.csv rows), then signal.
-        for (int tries = 0; tries < 600; ++tries) {
-            std::ifstream in(out / "stats.csv");
-            int rows = 0;
-            for (std::string line; std::getline(in, line);) ++rows;
-            if (rows >= 4) break;
-            usleep(50000);
-        }
+        const pid_t pid = spawn_matpoint({"run", scene.string(), "--quiet", "--out", out.string()}, log);
+        REQUIRE(pid > 0);
+        wait_for_rows(out, 3);  // a few frames written, then signal
         kill(pid, sig);
-        int status = 0;
-        waitpid(pid, &status, 0);
-        REQUIRE(WIFEXITED(status));
-        CHECK(WEXITSTATUS(status) == 130);
-        std::ifstream in(log);
-        std::stringstream err;
-        err << in.rdbuf();
-        INFO(err.str());
-        CHECK(err.str().find(std::string("matpoint: interrupted by ") + (sig == SIGINT ? "SIGINT" : "SIGTERM")) !=
+        CHECK(wait_exit(pid) == 130);
+        const std::string err = read_text(log);
+        INFO(err);
+        CHECK(err.find(std::string("matpoint: interrupted by ") + (sig == SIGINT ? "SIGINT" : "SIGTERM")) !=
               std::string::npos);
         const int frames = frame_count((out / "particles.h5").string());
         CHECK(frames >= 4);
@@ -328,18 +352,12 @@ TEST_CASE("end to end: SIGKILL at 20 moments leaves particles.h5 readable with e
     for (int k = 0; k < 20; ++k) {
         const fs::path out = fs::temp_directory_path() / ("matpoint_kill_out_" + std::to_string(getpid()));
         fs::remove_all(out);
-        const pid_t pid = fork();
-        REQUIRE(pid >= 0);
-        if (pid == 0) {
-            if (!std::freopen("/dev/null", "w", stderr) || !std::freopen("/dev/null", "w", stdout)) _exit(99);
-            execl(MATPOINT_BINARY, MATPOINT_BINARY, "run", scene.c_str(), "--quiet", "--out", out.c_str(), nullptr);
-            _exit(98);
-        }
+        const pid_t pid = spawn_matpoint({"run", scene.string(), "--quiet", "--out", out.string()});
+        REQUIRE(pid > 0);
         const int ms = delay_ms(rng);
         usleep(useconds_t(ms) * 1000);
         kill(pid, SIGKILL);
-        int status = 0;
-        waitpid(pid, &status, 0);
+        wait_exit(pid);
         INFO("kill " << k << " after " << ms << " ms");
         if (!fs::exists(out / "particles.h5")) continue;  // killed before the cache was created
         const std::string h5 = (out / "particles.h5").string();
@@ -358,4 +376,115 @@ TEST_CASE("end to end: SIGKILL at 20 moments leaves particles.h5 readable with e
         total_frames += frames;
     }
     CHECK(total_frames > 20);
+}
+
+namespace {
+
+const char* resume_scene = R"({
+  "dim": 2, "domain": {"min": [0, 0], "max": [0.5, 0.5]}, "dx": 0.0125, "gravity": [0, -9.81],
+  "end_time": 0.6, "frame_rate": 50,
+  "bodies": [{"name": "water", "material": "water_fast", "shape": {"type": "box", "min": [0, 0], "max": [0.2, 0.3]}},
+             {"name": "jelly", "material": "jelly", "shape": {"type": "sphere", "center": [0.35, 0.3], "radius": 0.06}}]
+})";
+
+void check_same_frame(const fs::path& a, const fs::path& b, int frame) {
+    const FrameData fa = read_frame((a / "particles.h5").string(), frame);
+    const FrameData fb = read_frame((b / "particles.h5").string(), frame);
+    CHECK(fa.time == fb.time);
+    CHECK(fa.position == fb.position);  // bit for bit
+    CHECK(fa.velocity == fb.velocity);
+    CHECK(fa.J == fb.J);
+}
+
+}  // namespace
+
+TEST_CASE("resume: after SIGKILL or SIGINT the resumed run's final frame is the uninterrupted run's, bit for bit",
+          "[app][2d]") {
+    const fs::path scene = write_scene("matpoint_resume.json", resume_scene);
+    const fs::path ref = fs::temp_directory_path() / "matpoint_resume_ref";
+    fs::remove_all(ref);
+    REQUIRE(run_matpoint("run " + scene.string() + " --quiet --threads 2 --out " + ref.string()) == 0);
+    CHECK(run_matpoint("resume " + ref.string()) == 0);  // complete: nothing to do
+    CHECK(frame_count((ref / "particles.h5").string()) == 31);
+    // Killed and interrupted on one thread, resumed on two; with checkpoints every frame and every
+    // 4th, and without any (resume starts over).
+    struct Case {
+        int sig;
+        const char* every;
+    };
+    for (const Case c : {Case{SIGKILL, "1"}, Case{SIGKILL, "4"}, Case{SIGINT, "1"}, Case{SIGKILL, "0"}}) {
+        INFO("signal " << c.sig << ", --checkpoint-every " << c.every);
+        const fs::path out = fs::temp_directory_path() / ("matpoint_resume_" + std::to_string(c.sig) + "_" + c.every);
+        fs::remove_all(out);
+        const pid_t pid = spawn_matpoint(
+            {"run", scene.string(), "--quiet", "--threads", "1", "--checkpoint-every", c.every, "--out", out.string()});
+        REQUIRE(pid > 0);
+        wait_for_rows(out, 6);
+        kill(pid, c.sig);
+        const int code = wait_exit(pid);
+        CHECK(code == (c.sig == SIGINT ? 130 : 128 + SIGKILL));
+        const int written = frame_count((out / "particles.h5").string());
+        CHECK(written < 31);  // stopped part-way
+        CHECK(fs::exists(out / "checkpoint.h5") == (std::string(c.every) != "0"));
+        std::string err;
+        CHECK(run_matpoint("resume " + out.string() + " --threads 2", &err) == 0);
+        INFO(err);
+        CHECK(err.find("matpoint: resuming ") != std::string::npos);
+        CHECK(frame_count((out / "particles.h5").string()) == 31);
+        check_same_frame(ref, out, 30);
+        check_same_frame(ref, out, written - 1);  // rewritten after the checkpoint
+        CHECK_FALSE(fs::exists(out / "checkpoint.h5"));  // complete: removed
+        // stats.csv: one row per frame, in order
+        std::ifstream in(out / "stats.csv");
+        std::string line;
+        std::getline(in, line);
+        int row = 0;
+        while (std::getline(in, line)) CHECK(line.rfind(std::to_string(row++) + ",", 0) == 0);
+        CHECK(row == 31);
+    }
+    std::string err;
+    CHECK(run_matpoint("resume /no/such/run", &err) == 2);
+    CHECK(err == "matpoint: error: /no/such/run: not a matpoint run folder (no run.json)\n");
+}
+
+TEST_CASE("--on-instability: stop exits 3 at once; retry halves dt until the frame passes, or stops after 4",
+          "[app][2d]") {
+    // Neo-Hookean slab (c = sqrt((lambda + 2 mu) / rho) = 116 m/s, dx = 0.025: stable dt = dx / c = 2.2e-4 s).
+    const std::string slab = R"({
+      "dim": 2, "domain": {"min": [0, 0], "max": [0.5, 0.5]}, "dx": 0.025, "gravity": [0, -9.81],
+      "end_time": 0.2, "frame_rate": 100, "solver": {"dt": DT},
+      "bodies": [{"name": "slab", "velocity": [0, -2],
+                  "material": {"model": "neo_hookean", "density": 1000, "youngs_modulus": 1e7, "poisson_ratio": 0.3},
+                  "shape": {"type": "box", "min": [0.1, 0.1], "max": [0.4, 0.2]}}]
+    })";
+    auto scene_with = [&](const char* dt) {
+        std::string text = slab;
+        text.replace(text.find("DT"), 2, dt);
+        return write_scene(std::string("matpoint_instability_") + dt + ".json", text);
+    };
+    const fs::path out = fs::temp_directory_path() / "matpoint_instability_out";
+    std::string err;
+    // 1.8 x the limit: the energy check stops it within a few steps of the blow-up's start.
+    fs::remove_all(out);
+    CHECK(run_matpoint("run " + scene_with("4e-4").string() + " --quiet --out " + out.string(), &err) == 3);
+    INFO(err);
+    CHECK(std::count(err.begin(), err.end(), '\n') == 1);
+    CHECK(err.find("(body \"slab\", neo_hookean): energy grew without a source") != std::string::npos);
+    CHECK(frame_count((out / "particles.h5").string()) >= 1);
+    // Retry: one halving (2e-4 s) is stable; the run completes with the smaller dt.
+    fs::remove_all(out);
+    CHECK(run_matpoint("run " + scene_with("4e-4").string() + " --quiet --on-instability retry --out " + out.string(),
+                       &err) == 0);
+    CHECK(err.find("retry 1 of 4 from t = 0 s with dt x 0.5") != std::string::npos);
+    CHECK(err.find("retry 2 of 4") == std::string::npos);
+    CHECK(frame_count((out / "particles.h5").string()) == 21);
+    // 45 x the limit: four halvings (dt / 16) are not enough; it stops as without retry.
+    fs::remove_all(out);
+    CHECK(run_matpoint("run " + scene_with("1e-2").string() + " --quiet --on-instability retry --out " + out.string(),
+                       &err) == 3);
+    CHECK(err.find("retry 4 of 4") != std::string::npos);
+    CHECK(err.find("matpoint: simulation failed: step ") != std::string::npos);
+    const int frames = frame_count((out / "particles.h5").string());
+    CHECK(frames >= 1);
+    for (int f = 0; f < frames; ++f) CHECK(read_frame((out / "particles.h5").string(), f).n == 192);
 }

@@ -48,6 +48,8 @@ public:
     BoundaryMode mode() const { return m_mode; }
     double friction() const { return m_friction; }
     bool is_mesh() const { return m_shape.type == ShapeType::mesh; }
+    /// Whether the obstacle moves (and so can do work on the matter it touches).
+    bool moving() const { return m_velocity.squaredNorm() > 0 || m_omega.squaredNorm() > 0; }
 
     /// Rotation R(t) and centre c(t).
     Mat<double, dim> rotation(double t) const;

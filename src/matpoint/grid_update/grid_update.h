@@ -77,11 +77,13 @@ void apply_boundary_conditions(SparseGrid<T, dim>& grid, const StepPlan<T, dim>&
 namespace matpoint {
 
 /// Colliders at time t (the end of the step): on every node with phi <= 0 the relative velocity
-/// v - v_collider gets the collider's contact condition against its outward normal.
+/// v - v_collider gets the collider's contact condition against its outward normal. Returns the
+/// work the colliders did on the nodes, sum m_i (v_after - v_before).v_collider [J].
 template <class T, int dim>
-void apply_collider_conditions(SparseGrid<T, dim>& grid, const std::vector<Collider<dim>>& colliders, double t) {
+double apply_collider_conditions(SparseGrid<T, dim>& grid, const std::vector<Collider<dim>>& colliders, double t) {
     auto& v = grid.velocity();
     const auto& mass = grid.mass();
+    std::vector<double> work(grid.block_count(), 0.0);  // per block, summed in order: deterministic
     for (const Collider<dim>& c : colliders) {
         const Vec<double, dim> centre = c.centre(t);
         const double reach = c.bounding_radius() + 2.0 * double(grid.dx()) * SparseGrid<T, dim>::block_width;
@@ -99,11 +101,16 @@ void apply_collider_conditions(SparseGrid<T, dim>& grid, const std::vector<Colli
                     const Vec<double, dim> vc = c.velocity_at(x, t);
                     Vec<double, dim> rel = v[i].template cast<double>() - vc;
                     contact_velocity<double, dim>(rel, n, c.mode(), c.friction());
-                    v[i] = (rel + vc).template cast<T>();
+                    const Vec<T, dim> v_new = (rel + vc).template cast<T>();
+                    work[b] += double(mass[i]) * (v_new - v[i]).template cast<double>().dot(vc);
+                    v[i] = v_new;
                 }
             }
         });
     }
+    double total = 0;
+    for (double w : work) total += w;
+    return total;
 }
 
 }  // namespace matpoint

@@ -12,70 +12,18 @@
 
 #include "matpoint/core/errors.h"
 #include "matpoint/core/format.h"
+#include "matpoint/io/hdf5_util.h"
 
 namespace matpoint {
 
-namespace {
+using namespace h5;
 
-/// Closes an HDF5 handle on scope exit.
-struct H5Handle {
-    hid_t id;
-    herr_t (*close)(hid_t);
-    H5Handle(hid_t i, herr_t (*c)(hid_t)) : id(i), close(c) {}
-    ~H5Handle() {
-        if (id >= 0) close(id);
-    }
-    H5Handle(const H5Handle&) = delete;
-    H5Handle& operator=(const H5Handle&) = delete;
-    operator hid_t() const { return id; }
-};
+namespace {
 
 std::string frame_name(int index) {
     char buf[32];
     std::snprintf(buf, sizeof buf, "/frames/%06d", index);
     return buf;
-}
-
-void check(herr_t status, const std::string& what) {
-    if (status < 0) throw IoError(what);
-}
-
-void write_string_attribute(hid_t obj, const char* name, const std::string& value, const std::string& where) {
-    H5Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
-    check(H5Tset_size(type, value.size() + 1), where);
-    H5Handle space(H5Screate(H5S_SCALAR), H5Sclose);
-    H5Handle attr(H5Acreate2(obj, name, type, space, H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
-    if (attr < 0) throw IoError(where + ": cannot create attribute " + name);
-    check(H5Awrite(attr, type, value.c_str()), where + ": cannot write attribute " + name);
-}
-
-template <class V>
-void write_scalar_attribute(hid_t obj, const char* name, hid_t type, V value, const std::string& where) {
-    H5Handle space(H5Screate(H5S_SCALAR), H5Sclose);
-    H5Handle attr(H5Acreate2(obj, name, type, space, H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
-    if (attr < 0) throw IoError(where + ": cannot create attribute " + name);
-    check(H5Awrite(attr, type, &value), where + ": cannot write attribute " + name);
-}
-
-void write_dataset(hid_t group, const char* name, hid_t type, const void* data, hsize_t rows, hsize_t cols,
-                   const std::string& where) {
-    const hsize_t dims[2] = {rows, cols};
-    H5Handle space(H5Screate_simple(cols ? 2 : 1, dims, nullptr), H5Sclose);
-    H5Handle ds(H5Dcreate2(group, name, type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose);
-    if (ds < 0) throw IoError(where + ": cannot create dataset " + name);
-    if (rows > 0) check(H5Dwrite(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), where + ": cannot write " + name);
-}
-
-template <class V>
-std::vector<V> read_dataset(hid_t group, const char* name, hid_t type, std::size_t count, const std::string& where) {
-    H5Handle ds(H5Dopen2(group, name, H5P_DEFAULT), H5Dclose);
-    if (ds < 0) throw IoError(where + ": no dataset " + name);
-    H5Handle space(H5Dget_space(ds), H5Sclose);
-    const hssize_t n = H5Sget_simple_extent_npoints(space);
-    if (n < 0 || std::size_t(n) != count) throw IoError(where + ": dataset " + std::string(name) + " has wrong size");
-    std::vector<V> out(count);
-    if (count) check(H5Dread(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()), where + ": cannot read " + name);
-    return out;
 }
 
 }  // namespace
@@ -104,6 +52,36 @@ ParticleCacheWriter::ParticleCacheWriter(const std::string& dir, int dim, double
     H5Handle frames(H5Gcreate2(file, "frames", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
     if (frames < 0) throw IoError(m_path + ": cannot create /frames");
     check(H5Fflush(file, H5F_SCOPE_GLOBAL), m_path + ": cannot flush");
+}
+
+ParticleCacheWriter::ParticleCacheWriter(const std::string& dir, int dim, int keep)
+    : m_dir(dir), m_path((std::filesystem::path(dir) / "particles.h5").string()), m_dim(dim) {
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+    const int have = frame_count(m_path);
+    if (have < keep)
+        throw IoError(m_path + ": holds " + std::to_string(have) + " complete frames, the checkpoint needs " +
+                      std::to_string(keep));
+    H5Handle file(H5Fopen(m_path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
+    if (file < 0) throw IoError(m_path + ": cannot open for writing");
+    const int file_dim = read_scalar_attribute<int>(file, "dim", H5T_NATIVE_INT, m_path);
+    if (file_dim != dim) throw IoError(m_path + ": holds a " + std::to_string(file_dim) + "D cache");
+    for (int k = keep;; ++k) {  // later frames, up to the first index not present
+        const std::string name = frame_name(k);
+        if (H5Lexists(file, name.c_str(), H5P_DEFAULT) <= 0) break;
+        check(H5Ldelete(file, name.c_str(), H5P_DEFAULT), m_path + ": cannot remove frame " + std::to_string(k));
+    }
+    if (H5Lexists(file, "/frames/.partial", H5P_DEFAULT) > 0) H5Ldelete(file, "/frames/.partial", H5P_DEFAULT);
+    check(H5Fflush(file, H5F_SCOPE_GLOBAL), m_path + ": cannot flush");
+    for (int k = 0; k < keep; ++k) {
+        H5Handle g(H5Gopen2(file, frame_name(k).c_str(), H5P_DEFAULT), H5Gclose);
+        const std::string where = m_path + ": frame " + std::to_string(k);
+        const double time = read_scalar_attribute<double>(g, "time", H5T_NATIVE_DOUBLE, where);
+        H5Handle ds(H5Dopen2(g, "mass", H5P_DEFAULT), H5Dclose);
+        if (ds < 0) throw IoError(where + ": no dataset mass");
+        H5Handle space(H5Dget_space(ds), H5Sclose);
+        m_frames.push_back({k, time, std::size_t(H5Sget_simple_extent_npoints(space))});
+    }
+    write_xdmf();
 }
 
 void ParticleCacheWriter::write_frame(int index, const FrameData& f) {

@@ -59,6 +59,9 @@ public:
     /// Creates dir/particles.h5 (replacing it) and writes the root attributes.
     ParticleCacheWriter(const std::string& dir, int dim, double dx, const std::string& scene_json,
                         const std::vector<std::string>& material_names);
+    /// Opens the existing dir/particles.h5 to continue a run (resume): frames 0..keep-1 stay,
+    /// later ones (and a partial one) are removed. Throws IoError when it holds fewer than keep.
+    ParticleCacheWriter(const std::string& dir, int dim, int keep);
     /// Appends /frames/<index> and rewrites the XDMF sidecar. Throws IoError.
     void write_frame(int index, const FrameData& f);
 

@@ -1,5 +1,7 @@
 #include "matpoint/io/stats_writer.h"
 
+#include <filesystem>
+
 #include "matpoint/core/errors.h"
 
 namespace matpoint {
@@ -24,6 +26,36 @@ StatsWriter::StatsWriter(const std::string& path, int dim) : m_path(path), m_out
     for (std::size_t i = 0; i < c.size(); ++i) m_out << (i ? "," : "") << c[i];
     m_out << "\n";
     m_out.flush();
+}
+
+StatsWriter::StatsWriter(const std::string& path, int dim, int keep) : m_path(path) {
+    std::ifstream in(path);
+    if (!in) throw IoError(path + ": cannot open");
+    std::string header, line, kept;
+    std::getline(in, header);
+    const auto c = columns(dim);
+    std::string expected;
+    for (std::size_t i = 0; i < c.size(); ++i) expected += (i ? "," : "") + c[i];
+    if (header != expected) throw IoError(path + ": unexpected header (not a " + std::to_string(dim) + "D matpoint stats.csv)");
+    int rows = 0;
+    while (rows < keep && std::getline(in, line)) {
+        if (line.rfind(std::to_string(rows) + ",", 0) != 0) break;
+        kept += line + "\n";
+        ++rows;
+    }
+    if (rows < keep) throw IoError(path + ": holds " + std::to_string(rows) + " frame rows, expected " + std::to_string(keep));
+    const std::string tmp = path + ".tmp";
+    {
+        std::ofstream out(tmp, std::ios::trunc);
+        out << header << "\n" << kept;
+        out.flush();
+        if (!out) throw IoError(tmp + ": cannot write (disk full?)");
+    }
+    std::error_code ec;
+    std::filesystem::rename(tmp, path, ec);
+    if (ec) throw IoError(path + ": cannot replace: " + ec.message());
+    m_out.open(path, std::ios::app);
+    if (!m_out) throw IoError(path + ": cannot open for appending");
 }
 
 void StatsWriter::write_row(int frame, const std::vector<double>& values) {

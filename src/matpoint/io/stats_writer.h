@@ -14,6 +14,9 @@ namespace matpoint {
 class StatsWriter {
 public:
     StatsWriter(const std::string& path, int dim);
+    /// Continues an existing file (resume): the header and the rows of frames 0..keep-1 stay,
+    /// later rows go (rewritten beside and renamed, so the file is never half-written).
+    StatsWriter(const std::string& path, int dim, int keep);
     /// values in column order after `frame`.
     void write_row(int frame, const std::vector<double>& values);
     static std::vector<std::string> columns(int dim);

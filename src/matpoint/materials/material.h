@@ -11,6 +11,7 @@
 #include <string>
 #include <variant>
 
+#include "matpoint/core/format.h"
 #include "matpoint/core/json_reader.h"
 #include "matpoint/materials/fixed_corotated.h"
 #include "matpoint/materials/incompressible_fluid.h"
@@ -47,6 +48,10 @@ struct Material {
     std::string name;
     T density = T(1000);
     ModelVariant<T, dim> model;
+    /// Bounds on J = det F that the particle update enforces (outside: the run stops, exit 3):
+    /// `J_min`, `J_max` in the material JSON; J_min defaults to 0 for models that require J > 0.
+    T J_min = -std::numeric_limits<T>::infinity();
+    T J_max = std::numeric_limits<T>::infinity();
 
     const char* model_name() const {
         return std::visit([](const auto& m) { return std::decay_t<decltype(m)>::name; }, model);
@@ -116,6 +121,19 @@ Material<T, dim> read_material(JsonReader& r, const std::string& name) {
             ...);
     }(AllModels{});
     if (!found) r.fail("model", "unknown model \"" + model + "\" (known: " + known_model_names() + ")");
+    if (mat.requires_positive_J()) mat.J_min = T(0);
+    if (r.has("J_min")) {
+        const double lo = r.number("J_min");
+        if (!(lo < 1.0) || (mat.requires_positive_J() && lo < 0.0))
+            r.fail("J_min", "must be below 1" + std::string(mat.requires_positive_J() ? " and at least 0" : "") +
+                                ", got " + format_number(lo));
+        mat.J_min = T(lo);
+    }
+    if (r.has("J_max")) {
+        const double hi = r.number("J_max");
+        if (!(hi > 1.0)) r.fail("J_max", "must be above 1, got " + format_number(hi));
+        mat.J_max = T(hi);
+    }
     r.finish();
     return mat;
 }

@@ -33,24 +33,29 @@ Vec<T, dim> mac_velocity(const MacGrid<T, dim>& mac, const Faces& u, const Vec<T
 }
 
 /// Moves the particles by dt through the face field u (mac.u, plus the volume correction where
-/// one runs); fluid: per material, whether it is advected here (empty: all). Returns the storage index of the first particle with a non-finite
-/// position or velocity (-1: none) and sets max_speed [m/s] from the particle velocities.
+/// one runs); fluid: per material, whether it is advected here (empty: all). Checks the new state
+/// (particle_checks.h) and returns the first failure, the energy sums and max |v_p|. There is no
+/// domain-exit check here: the positions follow a finite field sampled inside the walls (the
+/// volume correction's part can carry a particle a cell past a wall in one step, and is meant
+/// to), so a non-finite position or velocity is the failure that can happen.
 template <class T, int dim, class Faces>
-std::int64_t advect_particles(ParticleSet<T, dim>& p, const MacGrid<T, dim>& mac, const Faces& u, const Domain<T, dim>& domain,
-                              const std::vector<Collider<dim>>& colliders, Advection scheme, double t, T dt, T& max_speed,
-                              const std::vector<char>& fluid = {}) {
+ParticleCheck advect_particles(ParticleSet<T, dim>& p, const std::vector<Material<T, dim>>& materials,
+                               const MacGrid<T, dim>& mac, const Faces& u, const StepPlan<T, dim>& plan,
+                               const std::vector<Collider<dim>>& colliders, Advection scheme, double t, T dt,
+                               const std::vector<char>& fluid = {}) {
+    const Domain<T, dim>& domain = plan.domain;
     // Keep particles a hair inside the walls so that they stay in the domain's cells.
     const T inset = T(1e-4) * mac.dx();
     const Vec<T, dim> lo = domain.min + Vec<T, dim>::Constant(inset), hi = domain.max - Vec<T, dim>::Constant(inset);
     auto clamp = [&](const Vec<T, dim>& x) { return Vec<T, dim>(x.cwiseMax(lo).cwiseMin(hi)); };
     auto vel = [&](const Vec<T, dim>& x) { return mac_velocity(mac, u, clamp(x)); };
-    std::vector<std::int64_t> failed(p.size() > 0 ? (p.size() + 1023) / 1024 : 0, -1);
-    std::vector<T> speed(failed.size(), T(0));
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, failed.size()), [&](const tbb::blocked_range<std::size_t>& r) {
+    constexpr std::size_t chunk_size = 1024;
+    std::vector<ChunkCheck<T, dim>> checks((p.size() + chunk_size - 1) / chunk_size);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, checks.size()), [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t chunk = r.begin(); chunk != r.end(); ++chunk) {
-            T vmax2 = T(0);
-            const std::size_t end = std::min(p.size(), (chunk + 1) * 1024);
-            for (std::size_t i = chunk * 1024; i < end; ++i) {
+            ChunkCheck<T, dim>& check = checks[chunk];
+            const std::size_t end = std::min(p.size(), (chunk + 1) * chunk_size);
+            for (std::size_t i = chunk * chunk_size; i < end; ++i) {
                 if (!fluid.empty() && !fluid[std::size_t(p.material[i])]) continue;  // an MPM body
                 const Vec<T, dim> x0 = p.x[i];
                 Vec<T, dim> x;
@@ -66,24 +71,22 @@ std::int64_t advect_particles(ParticleSet<T, dim>& p, const MacGrid<T, dim>& mac
                         break;
                     }
                 }
-                const T v2 = p.v[i].squaredNorm();
-                if (!(std::isfinite(v2) && x.allFinite())) {
-                    if (failed[chunk] < 0) failed[chunk] = std::int64_t(i);
+                if (!std::isfinite(p.v[i].squaredNorm())) {
+                    check.fail(i, ParticleFault::velocity);
                     continue;
                 }
-                if (!colliders.empty()) collide_particle(colliders, t, double(dt), x0, x, p.v[i]);
+                if (!x.allFinite()) {
+                    check.fail(i, ParticleFault::position);
+                    continue;
+                }
+                if (!colliders.empty())
+                    check.collider_work += double(p.m[i]) * collide_particle(colliders, t, double(dt), x0, x, p.v[i]);
                 p.x[i] = clamp(x);
-                vmax2 = std::max(vmax2, v2);
+                check.add(i, p.m[i], p.x[i], p.v[i], plan.gravity);
             }
-            speed[chunk] = vmax2;
         }
     });
-    T vmax2 = T(0);
-    for (T s : speed) vmax2 = std::max(vmax2, s);
-    max_speed = std::sqrt(vmax2);
-    for (std::int64_t k : failed)
-        if (k >= 0) return k;
-    return -1;
+    return combine_checks(checks, p, materials);
 }
 
 }  // namespace matpoint

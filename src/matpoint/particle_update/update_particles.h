@@ -17,24 +17,21 @@
 #include "matpoint/grid/sparse_grid.h"
 #include "matpoint/materials/material.h"
 #include "matpoint/p2g/particles_to_grid.h"
+#include "matpoint/particle_update/particle_checks.h"
 #include "matpoint/particles/particle_set.h"
 #include "matpoint/step/plan.h"
 
 namespace matpoint {
 
-/// First particle (in storage order) that failed a check, if any.
-struct ParticleFailure {
-    std::int64_t index = -1;  ///< storage index, -1: none
-    std::string what;         ///< "J = -0.03" or "x is not finite"
-};
-
 /// Keeps a particle out of the colliders after its step x0 (time t) -> x (time t + dt): a step
 /// that crossed a mesh's triangles is cut to its tangential part (or undone), a particle left
 /// inside (phi < 0) is pushed back to the surface; either way its velocity relative to the
-/// obstacle gets the contact condition.
+/// obstacle gets the contact condition. Returns the work per unit mass the colliders did,
+/// sum (v_after - v_before).v_collider [J/kg] (zero for obstacles at rest).
 template <class T, int dim>
-inline void collide_particle(const std::vector<Collider<dim>>& colliders, double t, double dt, const Vec<T, dim>& x0,
-                             Vec<T, dim>& x, Vec<T, dim>& v) {
+inline double collide_particle(const std::vector<Collider<dim>>& colliders, double t, double dt, const Vec<T, dim>& x0,
+                               Vec<T, dim>& x, Vec<T, dim>& v) {
+    double work = 0;
     for (const Collider<dim>& c : colliders) {
         const Vec<double, dim> a = x0.template cast<double>();
         Vec<double, dim> b = x.template cast<double>();
@@ -60,25 +57,28 @@ inline void collide_particle(const std::vector<Collider<dim>>& colliders, double
         const Vec<double, dim> vc = c.velocity_at(b, t + dt);
         Vec<double, dim> rel = v.template cast<double>() - vc;
         if (n.squaredNorm() > 0) contact_velocity<double, dim>(rel, n, c.mode(), c.friction());
-        v = (rel + vc).template cast<T>();
+        const Vec<T, dim> v_new = (rel + vc).template cast<T>();
+        work += (v_new - v).template cast<double>().dot(vc);
+        v = v_new;
         x = b.template cast<T>();
     }
+    return work;
 }
 
-/// Returns the failure of the lowest storage index (deterministic for any thread count) and the
-/// largest particle speed [m/s] for the next time step.
+/// Updates F (or J) and x of every MPM particle and checks the new state (particle_checks.h).
 template <class T, int dim>
-ParticleFailure update_particles(ParticleSet<T, dim>& p, const std::vector<Material<T, dim>>& materials,
-                                 const SparseGrid<T, dim>& grid, const Domain<T, dim>& domain,
-                                 const std::vector<Collider<dim>>& colliders, double t, T dt, T& max_speed) {
+ParticleCheck update_particles(ParticleSet<T, dim>& p, const std::vector<Material<T, dim>>& materials,
+                               const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& plan,
+                               const std::vector<Collider<dim>>& colliders, double t, T dt) {
     const auto& blocks = grid.particle_blocks();
-    std::vector<std::int64_t> failed(blocks.size(), -1);
-    std::vector<T> speed(blocks.size(), T(0));
+    const Domain<T, dim>& domain = plan.domain;
+    const T dx = grid.dx();
+    std::vector<ChunkCheck<T, dim>> checks(blocks.size());
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks.size()), [&](const auto& range) {
         for (std::size_t pb = range.begin(); pb != range.end(); ++pb) {
-            T vmax2 = T(0);
+            ChunkCheck<T, dim>& check = checks[pb];
             for_each_material_run(p, materials, blocks[pb].begin, blocks[pb].end,
-                                  [&](const auto& model, const Material<T, dim>&, std::uint32_t i0, std::uint32_t i1) {
+                                  [&](const auto& model, const Material<T, dim>& mat, std::uint32_t i0, std::uint32_t i1) {
                 using Model = std::decay_t<decltype(model)>;
                 if constexpr (is_projection_model<Model>()) return;  // advected on the MAC grid
                 for (std::uint32_t i = i0; i < i1; ++i) {
@@ -90,39 +90,21 @@ ParticleFailure update_particles(ParticleSet<T, dim>& p, const std::vector<Mater
                     } else {
                         p.J[i] *= T(1) + dt * p.C[i].trace();
                     }
-                    const T v2 = p.v[i].squaredNorm();
-                    bool ok = std::isfinite(v2) && std::isfinite(p.J[i]);
-                    if constexpr (Model::requires_positive_J) ok = ok && p.J[i] > T(0);
-                    if (!ok && failed[pb] < 0) failed[pb] = i;
-                    vmax2 = std::max(vmax2, v2);
+                    if (!std::isfinite(p.v[i].squaredNorm())) check.fail(i, ParticleFault::velocity);
+                    else if (!J_in_bounds<Model>(mat, p.J[i])) check.fail(i, ParticleFault::J);
                     const Vec<T, dim> x0 = p.x[i];
                     p.x[i] += dt * p.v[i];
-                    if (!colliders.empty()) collide_particle(colliders, t, double(dt), x0, p.x[i], p.v[i]);
+                    double cells = 0;
+                    if (beyond_domain(domain, p.x[i], dx, dx, cells)) check.fail(i, ParticleFault::domain, cells);
+                    if (!colliders.empty())
+                        check.collider_work += double(p.m[i]) * collide_particle(colliders, t, double(dt), x0, p.x[i], p.v[i]);
                     p.x[i] = p.x[i].cwiseMax(domain.min).cwiseMin(domain.max);
+                    check.add(i, p.m[i], p.x[i], p.v[i], plan.gravity);
                 }
             });
-            speed[pb] = vmax2;
         }
     });
-    T vmax2 = T(0);
-    for (T s : speed) vmax2 = std::max(vmax2, s);
-    max_speed = std::sqrt(vmax2);
-
-    ParticleFailure f;
-    for (std::int64_t k : failed)
-        if (k >= 0) {
-            f.index = k;
-            break;
-        }
-    if (f.index >= 0) {
-        const std::size_t i = std::size_t(f.index);
-        const double v2 = double(p.v[i].squaredNorm());
-        if (!std::isfinite(v2))
-            f.what = "|v| = " + format_number(std::sqrt(v2));
-        else
-            f.what = "J = " + format_number(double(p.J[i]));
-    }
-    return f;
+    return combine_checks(checks, p, materials);
 }
 
 }  // namespace matpoint

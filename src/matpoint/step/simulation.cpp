@@ -67,6 +67,7 @@ T Simulation<T, dim>::next_dt(T t_end) const {
         dt = std::min(T(m_solver.dt_max), m_material_dt);
         if (m_max_speed > T(0)) dt = std::min(dt, T(m_solver.cfl) * m_dx / m_max_speed);
     }
+    dt *= m_dt_scale;
     // Land exactly on t_end in equal steps: no sliver step before a frame.
     if (remaining <= dt * T(1 + 1e-6)) return remaining;
     if (m_solver.fixed_dt > 0) return dt;
@@ -77,35 +78,106 @@ T Simulation<T, dim>::next_dt(T t_end) const {
 template <class T, int dim>
 void Simulation<T, dim>::advance_one_step(T dt) {
     if (!m_prepared) prepare();
-    T fluid_speed = T(0);
-    std::int64_t fluid_failed = -1;
-    ParticleFailure f;
+    ParticleCheck check;
     if (m_plan.projection && !m_plan.mixed) {
-        fluid_failed = project_fluid(dt, fluid_speed);  // every body is a projection fluid
-        m_max_speed = T(0);
+        check = project_fluid(dt);  // every body is a projection fluid
     } else {
-        transfer_to_grid(dt);  // (1) P2G
-        update_grid(dt);       // (2) grid update
+        transfer_to_grid(dt);                    // (1) P2G
+        const double work = update_grid(dt);     // (2) grid update
+        ParticleCheck fluid;
         // Mixed scenes: the fluid's step, with the MPM bodies as moving walls at their new velocity.
-        if (m_plan.mixed) fluid_failed = project_fluid(dt, fluid_speed);
+        if (m_plan.mixed) fluid = project_fluid(dt);
         transfer_to_particles();  // (3) G2P
         StageTimer timer(m_times.particles);  // (4) particle update
-        f = update_particles(m_particles, m_materials, m_grid, m_plan.domain, m_colliders, double(m_time), dt, m_max_speed);
+        check = update_particles(m_particles, m_materials, m_grid, m_plan, m_colliders, double(m_time), dt);
+        check.collider_work += work;
+        if (m_plan.mixed) {
+            if (check.failed < 0) check.failed = fluid.failed, check.what = fluid.what;
+            check.kinetic += fluid.kinetic, check.potential += fluid.potential;
+            check.collider_work += fluid.collider_work;
+            if (fluid.max_speed > check.max_speed) check.max_speed = fluid.max_speed, check.fastest = fluid.fastest;
+        }
     }
-    m_max_speed = std::max(m_max_speed, fluid_speed);
+    m_max_speed = T(check.max_speed);
     m_time += dt;
     ++m_step;
-    if (f.index < 0 && fluid_failed >= 0) {
-        f.index = fluid_failed;
-        f.what = "|v| = " + format_number(double(m_particles.v[std::size_t(fluid_failed)].norm()));
-    }
-    if (f.index >= 0) {
-        const std::size_t i = std::size_t(f.index);
+    check_step(check);
+}
+
+template <class T, int dim>
+void Simulation<T, dim>::check_step(const ParticleCheck& c) {
+    if (c.failed >= 0) fail_step(c.failed, c.what);
+    if (!m_energy.active) return;
+    m_energy.collider_work += c.collider_work;
+    const double E = c.kinetic + c.potential;
+    if (!(E <= m_energy.bound() + m_energy.allowance()))
+        fail_step(c.fastest, "energy grew without a source: kinetic + gravitational " + format_number(E) +
+                                 " J against at most " + format_number(m_energy.bound()) + " J (start + collider work) + " +
+                                 format_number(m_energy.allowance()) + " J allowance; this is the fastest particle, |v| = " +
+                                 format_number(c.max_speed) + " m/s");
+    m_energy.max_kinetic = std::max(m_energy.max_kinetic, c.kinetic);
+}
+
+template <class T, int dim>
+void Simulation<T, dim>::fail_step(std::int64_t index, const std::string& what) const {
+    std::string where = "step " + std::to_string(m_step) + ", t=" + format_number(double(m_time)) + " s";
+    if (index >= 0) {
+        const std::size_t i = std::size_t(index);
         const BodyInfo& b = m_bodies[std::size_t(m_particles.body[i])];
-        throw SimulationError("step " + std::to_string(m_step) + ", t=" + format_number(double(m_time)) +
-                              " s, particle " + std::to_string(m_particles.id[i]) + " (body \"" + b.name + "\", " +
-                              m_materials[std::size_t(m_particles.material[i])].model_name() + "): " + f.what);
+        where += ", particle " + std::to_string(m_particles.id[i]) + " (body \"" + b.name + "\", " +
+                 m_materials[std::size_t(m_particles.material[i])].model_name() + ")";
     }
+    throw SimulationError(where + ": " + what);
+}
+
+template <class T, int dim>
+void Simulation<T, dim>::start_energy_budget() {
+    bool moving_colliders = false;
+    for (const Collider<dim>& c : m_colliders) moving_colliders = moving_colliders || c.moving();
+    m_energy = EnergyBudget{};
+    m_energy.active = !m_plan.mixed && !(m_plan.projection && moving_colliders);
+    const auto& p = m_particles;
+    double mass = 0, kinetic = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        const Material<T, dim>& mat = m_materials[std::size_t(p.material[i])];
+        const double m = double(p.m[i]);
+        mass += m;
+        kinetic += 0.5 * m * double(p.v[i].squaredNorm());
+        m_energy.initial -= m * double(m_plan.gravity.dot(p.x[i]));
+        const double V0 = m / double(mat.density);
+        std::visit(
+            [&](const auto& model) {
+                using Model = std::decay_t<decltype(model)>;
+                if constexpr (Model::uses_F) {
+                    m_energy.initial += V0 * double(model.psi(p.F[i]));
+                } else {
+                    // J-only models: any F with det F = J has their psi.
+                    const Mat<T, dim> F = Mat<T, dim>::Identity() * T(std::pow(double(p.J[i]), 1.0 / dim));
+                    m_energy.initial += V0 * double(model.psi(F));
+                }
+            },
+            mat.model);
+    }
+    m_energy.initial += kinetic;
+    m_energy.max_kinetic = kinetic;
+    m_energy.slack = mass * double(m_plan.gravity.norm()) * double(m_dx) + 1e-12 * std::abs(m_energy.initial);
+}
+
+template <class T, int dim>
+SimulationState<T, dim> Simulation<T, dim>::state() {
+    if (!m_prepared) prepare();
+    return {m_particles, m_time, m_step, m_max_speed, m_dt_scale, m_energy};
+}
+
+template <class T, int dim>
+void Simulation<T, dim>::restore(const SimulationState<T, dim>& s) {
+    if (!m_prepared) prepare();
+    m_particles = s.particles;
+    m_time = s.time;
+    m_step = s.step;
+    m_max_speed = s.max_speed;
+    m_dt_scale = s.dt_scale;
+    m_energy = s.energy;
 }
 
 template <class T, int dim>
@@ -164,6 +236,7 @@ void Simulation<T, dim>::prepare() {
         m_particles.F.clear();
         m_particles.F.shrink_to_fit();
     }
+    start_energy_budget();
 }
 
 template <class T, int dim>
@@ -181,11 +254,11 @@ void Simulation<T, dim>::transfer_to_grid(T dt) {
 }
 
 template <class T, int dim>
-void Simulation<T, dim>::update_grid(T dt) {
+double Simulation<T, dim>::update_grid(T dt) {
     StageTimer timer(m_times.grid);
     apply_grid_forces(m_grid, m_plan, dt);
     apply_boundary_conditions(m_grid, m_plan);
-    if (!m_colliders.empty()) apply_collider_conditions(m_grid, m_colliders, double(m_time + dt));
+    return m_colliders.empty() ? 0.0 : apply_collider_conditions(m_grid, m_colliders, double(m_time + dt));
 }
 
 template <class T, int dim>
@@ -197,12 +270,12 @@ void Simulation<T, dim>::transfer_to_particles() {
 }
 
 template <class T, int dim>
-std::int64_t Simulation<T, dim>::project_fluid(T dt, T& max_speed) {
+ParticleCheck Simulation<T, dim>::project_fluid(T dt) {
     auto& p = m_particles;
     const std::vector<char>& fluid = m_plan.projection_material;  // empty: every particle
     const double t = double(m_time);
     ProjectionStats stats;
-    std::int64_t failed = -1;
+    ParticleCheck check;
     std::array<std::vector<T>, dim> correction;  // advection-only velocity of the volume correction
     std::vector<char> mpm_solid;                  // per MAC cell: solid because an MPM body is in it
     dispatch_kernel(m_plan.kernel, [&](auto kernel) {
@@ -304,16 +377,18 @@ std::int64_t Simulation<T, dim>::project_fluid(T dt, T& max_speed) {
         }
         StageTimer timer(m_times.particles);  // (4)
         if (correction[0].empty()) {
-            failed = advect_particles(p, m_mac, m_mac.u, m_plan.domain, m_colliders, m_solver.advection, t, dt, max_speed, fluid);
+            check = advect_particles(p, m_materials, m_mac, m_mac.u, m_plan, m_colliders, m_solver.advection,
+                                     t, dt, fluid);
         } else {
             for (int a = 0; a < dim; ++a)
                 for (std::size_t i = 0; i < m_mac.size(); ++i) correction[a][i] += m_mac.u[a][i];
-            failed = advect_particles(p, m_mac, correction, m_plan.domain, m_colliders, m_solver.advection, t, dt, max_speed, fluid);
+            check = advect_particles(p, m_materials, m_mac, correction, m_plan, m_colliders,
+                                     m_solver.advection, t, dt, fluid);
         }
     });
     m_projection_last = stats;
     m_projection_worst.merge(stats);
-    return failed;
+    return check;
 }
 
 template <class T, int dim>

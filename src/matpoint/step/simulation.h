@@ -11,6 +11,7 @@
 #include "matpoint/grid/mac_grid.h"
 #include "matpoint/grid/sparse_grid.h"
 #include "matpoint/materials/material.h"
+#include "matpoint/particle_update/particle_checks.h"
 #include "matpoint/particles/particle_set.h"
 #include "matpoint/step/plan.h"
 
@@ -48,6 +49,33 @@ struct ProjectionStats {
         pressure_residual = std::max(pressure_residual, s.pressure_residual);
         viscosity_iterations = std::max(viscosity_iterations, s.viscosity_iterations);
     }
+};
+
+/// The energy check [J]. Explicit MPM with PIC/FLIP/APIC transfers and the projection fluid never
+/// create energy, and elastic energy is >= 0, so the kinetic plus gravitational energy of the
+/// particles, E = sum 1/2 m |v|^2 - sum m g.x, stays below the energy at the start (kinetic,
+/// gravitational and elastic, sum V0 psi) plus the work moving colliders did since. A step whose
+/// E exceeds that bound by more than `allowance` (a quarter of the largest kinetic energy seen,
+/// plus M |g| dx for position corrections and clamping) is a blow-up. Off where the sums are no
+/// bound: one-way coupled fluid and MPM bodies, and projection fluids with moving colliders.
+struct EnergyBudget {
+    bool active = false;
+    double initial = 0, collider_work = 0, max_kinetic = 0, slack = 0;
+    double bound() const { return initial + collider_work; }
+    double allowance() const { return 0.25 * max_kinetic + slack; }
+};
+
+/// Everything the future of a run depends on (a checkpoint): the particles in storage order, the
+/// clock, the step controller (max |v_p|, dt scale) and the energy check. The grids are rebuilt
+/// from the particles every step, and the step draws no random numbers.
+template <class T, int dim>
+struct SimulationState {
+    ParticleSet<T, dim> particles;
+    T time = T(0);
+    long step = 0;
+    T max_speed = T(0);
+    T dt_scale = T(1);
+    EnergyBudget energy;
 };
 
 /// Particle totals: mass [kg], momentum [kg m/s], kinetic energy [J], angular momentum about the
@@ -88,9 +116,11 @@ public:
     ParticleSet<T, dim>& particles() { return m_particles; }
 
     // ---- stepping -----------------------------------------------------------------------------
-    /// dt = min(cfl dx / max|v_p|, each material's stable dt, dt_max, t_end - t), or the fixed
-    /// `solver.dt` (still cut at t_end).
+    /// dt = min(cfl dx / max|v_p|, each material's stable dt, dt_max) or the fixed `solver.dt`,
+    /// times dt_scale (1 unless a retry after a blow-up halved it), cut to land on t_end.
     T next_dt(T t_end) const;
+    void set_dt_scale(T s) { m_dt_scale = s; }
+    T dt_scale() const { return m_dt_scale; }
     /// One explicit MPM step of size dt. Throws SimulationError when a particle fails a check.
     void advance_one_step(T dt);
     /// Steps until time() == t_end, or until *stop becomes true (checked after each step).
@@ -116,6 +146,10 @@ public:
     bool stores_F() const;
     /// Recomputes max |v_p| (after particles were changed from outside the step).
     void refresh_max_speed();
+    /// The state to roll back to (retry after a blow-up) or to checkpoint, and back.
+    SimulationState<T, dim> state();
+    void restore(const SimulationState<T, dim>& s);
+    const EnergyBudget& energy_budget() const { return m_energy; }
 
     /// Stages on their own (also for tests): (1) P2G on a grid rebuilt around the particles,
     /// (3) G2P from the current grid.
@@ -147,12 +181,17 @@ private:
     std::vector<char> projection_mask() const;
     std::vector<Vec<T, dim>> fluid_positions(const std::vector<char>& fluid) const;
     /// The fluid's part of a step (P2G to the MAC grid .. advection) without advancing time;
-    /// returns the first failed particle (-1: none), max_speed of the fluid particles.
-    std::int64_t project_fluid(T dt, T& max_speed);
+    /// returns the checks of the fluid particles' new state.
+    ParticleCheck project_fluid(T dt);
     /// Wall faces next to MPM-solid cells take the MPM grid's velocity (one-way coupling).
     void set_mpm_wall_velocities(const std::vector<char>& mpm_solid);
-    /// (2) Grid update: velocities, gravity, walls, colliders.
-    void update_grid(T dt);
+    /// (2) Grid update: velocities, gravity, walls, colliders; returns the colliders' work [J].
+    double update_grid(T dt);
+    /// Throws SimulationError for the step just taken when a particle failed a check or the
+    /// energy exceeds its budget.
+    void check_step(const ParticleCheck& c);
+    [[noreturn]] void fail_step(std::int64_t index, const std::string& what) const;
+    void start_energy_budget();
 
     T m_dx;
     SolverSettings m_solver;
@@ -173,7 +212,9 @@ private:
     T m_time = T(0);
     long m_step = 0;
     T m_max_speed = T(0);
+    T m_dt_scale = T(1);
     T m_material_dt = T(0);  ///< min over materials of their stable dt
+    EnergyBudget m_energy;
 };
 
 }  // namespace matpoint

@@ -1,0 +1,156 @@
+#include "matpoint/io/checkpoint.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <type_traits>
+
+#include "matpoint/core/errors.h"
+#include "matpoint/io/hdf5_util.h"
+
+namespace matpoint {
+
+using namespace h5;
+namespace fs = std::filesystem;
+
+namespace {
+
+template <class T>
+hid_t native() {
+    return std::is_same_v<T, float> ? H5T_NATIVE_FLOAT : H5T_NATIVE_DOUBLE;
+}
+template <class T>
+const char* scalar_name() {
+    return std::is_same_v<T, float> ? "float" : "double";
+}
+
+/// fsync on a path (a file, or a folder so that a rename in it is durable).
+void sync_path(const fs::path& p, const std::string& where) {
+    const int fd = ::open(p.c_str(), O_RDONLY);
+    if (fd < 0) throw IoError(where + ": cannot open " + p.string() + " to sync it");
+    const int rc = ::fsync(fd);
+    ::close(fd);
+    if (rc != 0) throw IoError(where + ": fsync failed on " + p.string() + " (disk full?)");
+}
+
+}  // namespace
+
+std::string checkpoint_path(const std::string& dir) { return (fs::path(dir) / "checkpoint.h5").string(); }
+
+template <class T, int dim>
+void write_checkpoint(const std::string& dir, int frame, const SimulationState<T, dim>& s) {
+    static_assert(sizeof(Vec<T, dim>) == dim * sizeof(T) && sizeof(Mat<T, dim>) == dim * dim * sizeof(T),
+                  "Eigen fixed-size vectors must be packed for the raw dataset writes");
+    const fs::path final_path = checkpoint_path(dir), tmp = final_path.string() + ".tmp";
+    const std::string where = final_path.string();
+    const ParticleSet<T, dim>& p = s.particles;
+    const hsize_t n = p.size();
+    try {
+        {
+            H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+            H5Handle file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
+            if (file < 0) throw IoError(tmp.string() + ": cannot create file");
+            write_string_attribute(file, "format", "matpoint-checkpoint-1", where);
+            write_string_attribute(file, "scalar", scalar_name<T>(), where);
+            write_scalar_attribute(file, "dim", H5T_NATIVE_INT, dim, where);
+            write_scalar_attribute(file, "frame", H5T_NATIVE_INT, frame, where);
+            write_scalar_attribute(file, "step", H5T_NATIVE_INT64, std::int64_t(s.step), where);
+            write_scalar_attribute(file, "time", native<T>(), s.time, where);
+            write_scalar_attribute(file, "max_speed", native<T>(), s.max_speed, where);
+            write_scalar_attribute(file, "dt_scale", native<T>(), s.dt_scale, where);
+            const double energy[5] = {s.energy.active ? 1.0 : 0.0, s.energy.initial, s.energy.collider_work,
+                                      s.energy.max_kinetic, s.energy.slack};
+            write_dataset(file, "energy", H5T_NATIVE_DOUBLE, energy, 5, 0, where);
+            const hsize_t d = dim, dd = dim * dim;
+            write_dataset(file, "x", native<T>(), p.x.data(), n, d, where);
+            write_dataset(file, "v", native<T>(), p.v.data(), n, d, where);
+            write_dataset(file, "m", native<T>(), p.m.data(), n, 0, where);
+            write_dataset(file, "F", native<T>(), p.F.data(), p.F.size(), dd, where);
+            write_dataset(file, "J", native<T>(), p.J.data(), n, 0, where);
+            write_dataset(file, "C", native<T>(), p.C.data(), n, dd, where);
+            write_dataset(file, "material", H5T_NATIVE_INT32, p.material.data(), n, 0, where);
+            write_dataset(file, "body", H5T_NATIVE_INT32, p.body.data(), n, 0, where);
+            write_dataset(file, "id", H5T_NATIVE_INT64, p.id.data(), n, 0, where);
+            check(H5Fflush(file, H5F_SCOPE_GLOBAL), where + ": cannot flush (disk full?)");
+        }
+        sync_path(tmp, where);
+        std::error_code ec;
+        fs::rename(tmp, final_path, ec);
+        if (ec) throw IoError(where + ": cannot replace: " + ec.message());
+        sync_path(fs::path(dir), where);
+    } catch (const IoError&) {
+        std::error_code ec;
+        fs::remove(tmp, ec);  // the previous checkpoint stays as it was
+        throw;
+    }
+}
+
+template <class T, int dim>
+void read_checkpoint(const std::string& dir, int& frame, SimulationState<T, dim>& s) {
+    const std::string where = checkpoint_path(dir);
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+    H5Handle file(H5Fopen(where.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+    if (file < 0) throw IoError(where + ": cannot open");
+    if (read_string_attribute(file, "format", where) != "matpoint-checkpoint-1")
+        throw IoError(where + ": not a matpoint checkpoint (format attribute)");
+    const int file_dim = read_scalar_attribute<int>(file, "dim", H5T_NATIVE_INT, where);
+    const std::string scalar = read_string_attribute(file, "scalar", where);
+    if (file_dim != dim || scalar != scalar_name<T>())
+        throw IoError(where + ": holds a " + std::to_string(file_dim) + "D " + scalar + " state, the scene is " +
+                      std::to_string(dim) + "D " + scalar_name<T>());
+    frame = read_scalar_attribute<int>(file, "frame", H5T_NATIVE_INT, where);
+    s.step = long(read_scalar_attribute<std::int64_t>(file, "step", H5T_NATIVE_INT64, where));
+    s.time = read_scalar_attribute<T>(file, "time", native<T>(), where);
+    s.max_speed = read_scalar_attribute<T>(file, "max_speed", native<T>(), where);
+    s.dt_scale = read_scalar_attribute<T>(file, "dt_scale", native<T>(), where);
+    double energy[5];
+    read_dataset_into(file, "energy", H5T_NATIVE_DOUBLE, energy, 5, where);
+    s.energy.active = energy[0] != 0;
+    s.energy.initial = energy[1], s.energy.collider_work = energy[2], s.energy.max_kinetic = energy[3],
+    s.energy.slack = energy[4];
+
+    ParticleSet<T, dim>& p = s.particles;
+    std::size_t n = 0;
+    {
+        H5Handle ds(H5Dopen2(file, "m", H5P_DEFAULT), H5Dclose);
+        if (ds < 0) throw IoError(where + ": no dataset m");
+        H5Handle space(H5Dget_space(ds), H5Sclose);
+        const hssize_t count = H5Sget_simple_extent_npoints(space);
+        if (count < 0) throw IoError(where + ": bad dataset m");
+        n = std::size_t(count);
+    }
+    std::size_t nF = 0;
+    {
+        H5Handle ds(H5Dopen2(file, "F", H5P_DEFAULT), H5Dclose);
+        if (ds < 0) throw IoError(where + ": no dataset F");
+        H5Handle space(H5Dget_space(ds), H5Sclose);
+        const hssize_t count = H5Sget_simple_extent_npoints(space);
+        if (count < 0 || (count != 0 && std::size_t(count) != n * dim * dim))
+            throw IoError(where + ": dataset F has the wrong size");
+        nF = count ? n : 0;
+    }
+    p.x.resize(n), p.v.resize(n), p.m.resize(n), p.F.resize(nF), p.J.resize(n), p.C.resize(n);
+    p.material.resize(n), p.body.resize(n), p.id.resize(n);
+    read_dataset_into(file, "x", native<T>(), p.x.data(), n * dim, where);
+    read_dataset_into(file, "v", native<T>(), p.v.data(), n * dim, where);
+    read_dataset_into(file, "m", native<T>(), p.m.data(), n, where);
+    read_dataset_into(file, "F", native<T>(), p.F.data(), nF * dim * dim, where);
+    read_dataset_into(file, "J", native<T>(), p.J.data(), n, where);
+    read_dataset_into(file, "C", native<T>(), p.C.data(), n * dim * dim, where);
+    read_dataset_into(file, "material", H5T_NATIVE_INT32, p.material.data(), n, where);
+    read_dataset_into(file, "body", H5T_NATIVE_INT32, p.body.data(), n, where);
+    read_dataset_into(file, "id", H5T_NATIVE_INT64, p.id.data(), n, where);
+}
+
+template void write_checkpoint<double, 2>(const std::string&, int, const SimulationState<double, 2>&);
+template void write_checkpoint<double, 3>(const std::string&, int, const SimulationState<double, 3>&);
+template void write_checkpoint<float, 2>(const std::string&, int, const SimulationState<float, 2>&);
+template void write_checkpoint<float, 3>(const std::string&, int, const SimulationState<float, 3>&);
+template void read_checkpoint<double, 2>(const std::string&, int&, SimulationState<double, 2>&);
+template void read_checkpoint<double, 3>(const std::string&, int&, SimulationState<double, 3>&);
+template void read_checkpoint<float, 2>(const std::string&, int&, SimulationState<float, 2>&);
+template void read_checkpoint<float, 3>(const std::string&, int&, SimulationState<float, 3>&);
+
+}  // namespace matpoint

@@ -1,0 +1,112 @@
+#pragma once
+/// (4) The checks a particle update makes on the state it produced, folded into its own pass so
+/// that they cost a few flops per particle:
+///   - v and x finite, J inside the material's bounds (J_min, J_max) (J <= 0 always fails for
+///     models that require J > 0);
+///   - (MPM) no particle steps more than one cell beyond the domain: the walls stop the grid
+///     velocity, so a particle that does moves past the step's CFL limit;
+///   - the sums the energy check needs: E = sum 1/2 m |v|^2 - sum m g.x [J] and the work done by
+///     moving colliders on the particles, sum m (v_after - v_before).v_collider [J].
+/// The pass is split into chunks (the grid's particle blocks, or fixed runs); each chunk keeps its
+/// first failure and its partial sums, and the chunks are combined in order: the result is the
+/// same for any thread count.
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "matpoint/core/format.h"
+#include "matpoint/materials/material.h"
+#include "matpoint/particles/particle_set.h"
+#include "matpoint/step/plan.h"
+
+namespace matpoint {
+
+enum class ParticleFault : std::uint8_t { none, velocity, position, J, domain };
+
+/// One chunk's share of the checks.
+template <class T, int dim>
+struct ChunkCheck {
+    std::int64_t failed = -1;  ///< storage index of the chunk's first failed particle
+    ParticleFault fault = ParticleFault::none;
+    double value = 0;          ///< the offending value (cells beyond the domain)
+    double kinetic = 0, potential = 0, collider_work = 0;
+    T vmax2 = T(0);
+    std::int64_t fastest = -1;
+
+    void fail(std::size_t i, ParticleFault f, double v = 0) {
+        if (failed >= 0) return;
+        failed = std::int64_t(i), fault = f, value = v;
+    }
+    /// The energy sums and the speed of particle i in its new state.
+    void add(std::size_t i, T m, const Vec<T, dim>& x, const Vec<T, dim>& v, const Vec<T, dim>& gravity) {
+        const T v2 = v.squaredNorm();
+        kinetic += 0.5 * double(m) * double(v2);
+        potential -= double(m) * double(gravity.dot(x));
+        if (v2 > vmax2 || fastest < 0) vmax2 = std::max(vmax2, v2), fastest = std::int64_t(i);
+    }
+};
+
+/// The checks of a whole pass: the first failure (message in `what`), the energy sums, and the
+/// fastest particle (named when the energy check fails).
+struct ParticleCheck {
+    std::int64_t failed = -1;
+    std::string what;
+    double kinetic = 0, potential = 0, collider_work = 0;
+    double max_speed = 0;
+    std::int64_t fastest = -1;
+};
+
+/// Whether J lies inside the material's bounds (and J > 0 where the model requires it).
+template <class Model, class T, int dim>
+inline bool J_in_bounds(const Material<T, dim>& m, T J) {
+    if constexpr (Model::requires_positive_J)
+        if (!(J > T(0))) return false;
+    return J > m.J_min && J < m.J_max;
+}
+
+/// Whether x lies more than `reach` [m] outside the domain; `cells` gets how far, in cells of dx.
+template <class T, int dim>
+inline bool beyond_domain(const Domain<T, dim>& d, const Vec<T, dim>& x, T dx, T reach, double& cells) {
+    const T out = std::max((d.min - x).maxCoeff(), (x - d.max).maxCoeff());
+    cells = double(out / dx);
+    return out > reach;
+}
+
+template <class T, int dim>
+ParticleCheck combine_checks(const std::vector<ChunkCheck<T, dim>>& chunks, const ParticleSet<T, dim>& p,
+                             const std::vector<Material<T, dim>>& materials) {
+    ParticleCheck c;
+    T vmax2 = T(0);
+    const ChunkCheck<T, dim>* first = nullptr;
+    for (const ChunkCheck<T, dim>& k : chunks) {
+        c.kinetic += k.kinetic;
+        c.potential += k.potential;
+        c.collider_work += k.collider_work;
+        if (k.fastest >= 0 && (c.fastest < 0 || k.vmax2 > vmax2)) vmax2 = k.vmax2, c.fastest = k.fastest;
+        if (!first && k.failed >= 0) first = &k;
+    }
+    c.max_speed = std::sqrt(double(vmax2));
+    if (!first) return c;
+    c.failed = first->failed;
+    const std::size_t i = std::size_t(first->failed);
+    switch (first->fault) {
+        case ParticleFault::velocity: c.what = "|v| = " + format_number(double(p.v[i].norm())); break;
+        case ParticleFault::position: c.what = "x is not finite"; break;
+        case ParticleFault::J: {
+            const Material<T, dim>& m = materials[std::size_t(p.material[i])];
+            const double lo = m.requires_positive_J() ? std::max(0.0, double(m.J_min)) : double(m.J_min);
+            c.what = "J = " + format_number(double(p.J[i])) + ", outside material \"" + m.name + "\"'s bounds (" +
+                     format_number(lo) + ", " + format_number(double(m.J_max)) + ")";
+            break;
+        }
+        case ParticleFault::domain:
+            c.what = "left the domain by " + format_number(first->value) + " cells in one step (|v| = " +
+                     format_number(double(p.v[i].norm())) + " m/s)";
+            break;
+        case ParticleFault::none: break;
+    }
+    return c;
+}
+
+}  // namespace matpoint
