@@ -4,6 +4,7 @@ project(matpoint VERSION 0.1.0 DESCRIPTION "Material Point Method simulator" LAN
 option(MATPOINT_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(MATPOINT_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
 option(MATPOINT_NATIVE "Tune for the build machine (-march=native)" OFF)
+option(MATPOINT_FUZZ "Build the libFuzzer targets in fuzz/ (clang; implies the sanitizers)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -27,11 +28,22 @@ target_compile_options(matpoint_warnings INTERFACE
 add_library(matpoint_flags INTERFACE)
 add_library(matpoint::flags ALIAS matpoint_flags)
 if(MATPOINT_SANITIZE)
-  target_compile_options(matpoint_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
-  target_link_options(matpoint_flags INTERFACE -fsanitize=address,undefined)
+  # Undefined behaviour stops the program (as a test failure), it is not just printed.
+  target_compile_options(matpoint_flags INTERFACE -fsanitize=address,undefined -fno-sanitize-recover=undefined
+                                                  -fno-omit-frame-pointer)
+  target_link_options(matpoint_flags INTERFACE -fsanitize=address,undefined -fno-sanitize-recover=undefined)
 endif()
 if(MATPOINT_NATIVE)
   target_compile_options(matpoint_flags INTERFACE -march=native)
+endif()
+if(MATPOINT_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "MATPOINT_FUZZ needs clang (libFuzzer): configure with CXX=clang++ CC=clang")
+  endif()
+  # The libraries get coverage instrumentation; each fuzz target links libFuzzer's main.
+  target_compile_options(matpoint_flags INTERFACE -fsanitize=fuzzer-no-link,address,undefined
+                                                  -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  target_link_options(matpoint_flags INTERFACE -fsanitize=address,undefined)
 endif()
 
 # ---- geometry: shapes, meshes and sampling (CGAL, assimp) -----------------------------------------
@@ -94,4 +106,9 @@ target_link_libraries(matpoint_stream PRIVATE TBB::tbb matpoint::warnings)
 if(MATPOINT_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+
+# libFuzzer targets (scripts/fuzz configures build-fuzz with them).
+if(MATPOINT_FUZZ)
+  add_subdirectory(fuzz)
 endif()

@@ -54,6 +54,7 @@ ParticleCheck advect_particles(ParticleSet<T, dim>& p, const std::vector<Materia
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, checks.size()), [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t chunk = r.begin(); chunk != r.end(); ++chunk) {
             ChunkCheck<T, dim>& check = checks[chunk];
+            RunSums<T, dim> sums;
             const std::size_t end = std::min(p.size(), (chunk + 1) * chunk_size);
             for (std::size_t i = chunk * chunk_size; i < end; ++i) {
                 if (!fluid.empty() && !fluid[std::size_t(p.material[i])]) continue;  // an MPM body
@@ -82,8 +83,9 @@ ParticleCheck advect_particles(ParticleSet<T, dim>& p, const std::vector<Materia
                 if (!colliders.empty())
                     check.collider_work += double(p.m[i]) * collide_particle(colliders, t, double(dt), x0, x, p.v[i]);
                 p.x[i] = clamp(x);
-                check.add(i, p.m[i], p.x[i], p.v[i], plan.gravity);
+                sums.add(p.m[i], p.x[i], p.v[i], plan.gravity);
             }
+            sums.into(check);
         }
     });
     return combine_checks(checks, p, materials);

@@ -32,29 +32,37 @@ struct ChunkCheck {
     double value = 0;          ///< the offending value (cells beyond the domain)
     double kinetic = 0, potential = 0, collider_work = 0;
     T vmax2 = T(0);
-    std::int64_t fastest = -1;
 
     void fail(std::size_t i, ParticleFault f, double v = 0) {
         if (failed >= 0) return;
         failed = std::int64_t(i), fault = f, value = v;
     }
-    /// The energy sums and the speed of particle i in its new state.
-    void add(std::size_t i, T m, const Vec<T, dim>& x, const Vec<T, dim>& v, const Vec<T, dim>& gravity) {
+};
+
+/// Energy sums of a run of particles in T (short runs: a block's worth), added to a chunk in
+/// double once per run.
+template <class T, int dim>
+struct RunSums {
+    T mv2 = T(0), mgx = T(0), vmax2 = T(0);
+    void add(T m, const Vec<T, dim>& x, const Vec<T, dim>& v, const Vec<T, dim>& gravity) {
         const T v2 = v.squaredNorm();
-        kinetic += 0.5 * double(m) * double(v2);
-        potential -= double(m) * double(gravity.dot(x));
-        if (v2 > vmax2 || fastest < 0) vmax2 = std::max(vmax2, v2), fastest = std::int64_t(i);
+        mv2 += m * v2;
+        mgx += m * gravity.dot(x);
+        vmax2 = std::max(vmax2, v2);
+    }
+    void into(ChunkCheck<T, dim>& c) const {
+        c.kinetic += 0.5 * double(mv2);
+        c.potential -= double(mgx);
+        c.vmax2 = std::max(c.vmax2, vmax2);
     }
 };
 
-/// The checks of a whole pass: the first failure (message in `what`), the energy sums, and the
-/// fastest particle (named when the energy check fails).
+/// The checks of a whole pass: the first failure (message in `what`), the energy sums and max |v_p|.
 struct ParticleCheck {
     std::int64_t failed = -1;
     std::string what;
     double kinetic = 0, potential = 0, collider_work = 0;
     double max_speed = 0;
-    std::int64_t fastest = -1;
 };
 
 /// Whether J lies inside the material's bounds (and J > 0 where the model requires it).
@@ -65,12 +73,10 @@ inline bool J_in_bounds(const Material<T, dim>& m, T J) {
     return J > m.J_min && J < m.J_max;
 }
 
-/// Whether x lies more than `reach` [m] outside the domain; `cells` gets how far, in cells of dx.
+/// Whether x, before clamping into the domain, lay more than `reach` [m] outside it.
 template <class T, int dim>
-inline bool beyond_domain(const Domain<T, dim>& d, const Vec<T, dim>& x, T dx, T reach, double& cells) {
-    const T out = std::max((d.min - x).maxCoeff(), (x - d.max).maxCoeff());
-    cells = double(out / dx);
-    return out > reach;
+inline bool beyond_domain(const Vec<T, dim>& x, const Vec<T, dim>& clamped, T reach) {
+    return (x - clamped).cwiseAbs().maxCoeff() > reach;
 }
 
 template <class T, int dim>
@@ -83,7 +89,7 @@ ParticleCheck combine_checks(const std::vector<ChunkCheck<T, dim>>& chunks, cons
         c.kinetic += k.kinetic;
         c.potential += k.potential;
         c.collider_work += k.collider_work;
-        if (k.fastest >= 0 && (c.fastest < 0 || k.vmax2 > vmax2)) vmax2 = k.vmax2, c.fastest = k.fastest;
+        vmax2 = std::max(vmax2, k.vmax2);
         if (!first && k.failed >= 0) first = &k;
     }
     c.max_speed = std::sqrt(double(vmax2));

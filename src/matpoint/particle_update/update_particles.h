@@ -81,6 +81,7 @@ ParticleCheck update_particles(ParticleSet<T, dim>& p, const std::vector<Materia
                                   [&](const auto& model, const Material<T, dim>& mat, std::uint32_t i0, std::uint32_t i1) {
                 using Model = std::decay_t<decltype(model)>;
                 if constexpr (is_projection_model<Model>()) return;  // advected on the MAC grid
+                RunSums<T, dim> sums;
                 for (std::uint32_t i = i0; i < i1; ++i) {
                     if constexpr (Model::uses_F) {
                         Mat<T, dim> A = dt * p.C[i];
@@ -93,14 +94,15 @@ ParticleCheck update_particles(ParticleSet<T, dim>& p, const std::vector<Materia
                     if (!std::isfinite(p.v[i].squaredNorm())) check.fail(i, ParticleFault::velocity);
                     else if (!J_in_bounds<Model>(mat, p.J[i])) check.fail(i, ParticleFault::J);
                     const Vec<T, dim> x0 = p.x[i];
-                    p.x[i] += dt * p.v[i];
-                    double cells = 0;
-                    if (beyond_domain(domain, p.x[i], dx, dx, cells)) check.fail(i, ParticleFault::domain, cells);
+                    Vec<T, dim> x = x0 + dt * p.v[i];
                     if (!colliders.empty())
-                        check.collider_work += double(p.m[i]) * collide_particle(colliders, t, double(dt), x0, p.x[i], p.v[i]);
-                    p.x[i] = p.x[i].cwiseMax(domain.min).cwiseMin(domain.max);
-                    check.add(i, p.m[i], p.x[i], p.v[i], plan.gravity);
+                        check.collider_work += double(p.m[i]) * collide_particle(colliders, t, double(dt), x0, x, p.v[i]);
+                    p.x[i] = x.cwiseMax(domain.min).cwiseMin(domain.max);
+                    if (beyond_domain(x, p.x[i], dx))
+                        check.fail(i, ParticleFault::domain, double((x - p.x[i]).cwiseAbs().maxCoeff() / dx));
+                    sums.add(p.m[i], p.x[i], p.v[i], plan.gravity);
                 }
+                sums.into(check);
             });
         }
     });

@@ -354,6 +354,15 @@ LoadedScene<dim, T> build(json scene, const std::string& file) {
                                  format_number(expected_particles) + " particles need about " +
                                  format_number(bytes / 1073741824.0) + " GiB, more than this machine's " +
                                  format_number(ram / 1073741824.0) + " GiB (raise dx or lower particles_per_cell)");
+            // Particle indices in the grid's blocks are 32-bit; $MATPOINT_MAX_PARTICLES lowers the cap
+            // (shared machines, the fuzzer).
+            double cap = 4294967295.0;
+            if (const char* env = std::getenv("MATPOINT_MAX_PARTICLES"))
+                if (const double v = std::strtod(env, nullptr); v > 0) cap = std::min(cap, v);
+            if (expected_particles > cap)
+                throw InputError(file + ": " + b.pointer_of("particles_per_cell") + ": about " +
+                                 format_number(expected_particles) + " particles, more than the limit of " +
+                                 format_number(cap) + " (raise dx or lower particles_per_cell)");
         }
         const std::vector<Vec<double, dim>> xs = sample_shape(shape, dx, ppc, sampling, std::uint64_t(seed));
         if (xs.empty())

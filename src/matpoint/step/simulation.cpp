@@ -95,7 +95,7 @@ void Simulation<T, dim>::advance_one_step(T dt) {
             if (check.failed < 0) check.failed = fluid.failed, check.what = fluid.what;
             check.kinetic += fluid.kinetic, check.potential += fluid.potential;
             check.collider_work += fluid.collider_work;
-            if (fluid.max_speed > check.max_speed) check.max_speed = fluid.max_speed, check.fastest = fluid.fastest;
+            check.max_speed = std::max(check.max_speed, fluid.max_speed);
         }
     }
     m_max_speed = T(check.max_speed);
@@ -111,11 +111,20 @@ void Simulation<T, dim>::check_step(const ParticleCheck& c) {
     m_energy.collider_work += c.collider_work;
     const double E = c.kinetic + c.potential;
     if (!(E <= m_energy.bound() + m_energy.allowance()))
-        fail_step(c.fastest, "energy grew without a source: kinetic + gravitational " + format_number(E) +
+        fail_step(fastest_particle(), "energy grew without a source: kinetic + gravitational " + format_number(E) +
                                  " J against at most " + format_number(m_energy.bound()) + " J (start + collider work) + " +
                                  format_number(m_energy.allowance()) + " J allowance; this is the fastest particle, |v| = " +
                                  format_number(c.max_speed) + " m/s");
     m_energy.max_kinetic = std::max(m_energy.max_kinetic, c.kinetic);
+}
+
+template <class T, int dim>
+std::int64_t Simulation<T, dim>::fastest_particle() const {
+    std::int64_t k = -1;
+    T v2 = T(-1);
+    for (std::size_t i = 0; i < m_particles.size(); ++i)
+        if (!(m_particles.v[i].squaredNorm() <= v2)) v2 = m_particles.v[i].squaredNorm(), k = std::int64_t(i);
+    return k;
 }
 
 template <class T, int dim>

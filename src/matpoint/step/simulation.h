@@ -191,6 +191,8 @@ private:
     /// energy exceeds its budget.
     void check_step(const ParticleCheck& c);
     [[noreturn]] void fail_step(std::int64_t index, const std::string& what) const;
+    /// Storage index of the particle with the largest |v| (a NaN counts as largest).
+    std::int64_t fastest_particle() const;
     void start_energy_budget();
 
     T m_dx;
