@@ -447,7 +447,7 @@ TEST_CASE("resume: after SIGKILL or SIGINT the resumed run's final frame is the 
     CHECK(err == "matpoint: error: /no/such/run: not a matpoint run folder (no run.json)\n");
 }
 
-TEST_CASE("--on-instability: stop exits 3 at once, retry halves dt until the frame passes or stops after 4",
+TEST_CASE("on instability: stop exits 3 at once, retry halves dt until the frame passes or stops after 4",
           "[app][2d]") {
     // Neo-Hookean slab (c = sqrt((lambda + 2 mu) / rho) = 116 m/s, dx = 0.025: stable dt = dx / c = 2.2e-4 s).
     const std::string slab = R"({
