@@ -23,8 +23,10 @@ add_dependencies(matpoint_tests matpoint)
 # One ctest test per Catch2 test case; [slow] cases are registered but labelled, so that
 # `ctest -LE slow` leaves them out.
 if(MATPOINT_SANITIZE)
-  # scripts/test --sanitize: the fast 2D cases only (instrumented code runs several times slower).
-  catch_discover_tests(matpoint_tests TEST_SPEC "[2d]~[slow]" PROPERTIES LABELS fast2d TIMEOUT 1200)
+  # scripts/test --sanitize: the fast 2D cases and the input, app and io cases (instrumented code
+  # runs several times slower; the 3D studies add little the 2D ones do not cover).
+  catch_discover_tests(matpoint_tests TEST_SPEC "[2d]~[slow],[app]~[slow],[scene]~[slow],[io]~[slow]"
+                       PROPERTIES LABELS fast2d TIMEOUT 1200)
 else()
   catch_discover_tests(matpoint_tests TEST_SPEC "~[slow]" PROPERTIES TIMEOUT 600)
   catch_discover_tests(matpoint_tests TEST_SPEC "[slow]" TEST_PREFIX "slow:" PROPERTIES LABELS slow TIMEOUT 1800)

@@ -89,5 +89,10 @@ TEST_CASE("colliders: a static disk keeps a falling jelly out, a moving paddle d
     const auto t = s2.sim->totals();
     INFO("block velocity " << t.momentum[0] / t.mass);
     CHECK(t.momentum[0] / t.mass > 0.4);  // pushed at the paddle's 0.5 m/s (elastic rebound aside)
+    // The energy check's budget: the paddle's work, sum m dv.v_paddle, paid for the block's kinetic
+    // energy (and what the contact dissipated), starting from 0.
+    INFO("paddle work " << s2.sim->energy_budget().collider_work << " J, kinetic energy " << t.kinetic_energy << " J");
+    CHECK(s2.sim->energy_budget().collider_work >= t.kinetic_energy);
+    CHECK(s2.sim->energy_budget().collider_work < 3 * t.kinetic_energy);
     for (const auto& x : s2.sim->particles().x) CHECK(x[0] >= 0.25 + 0.5 * 0.6 - 1e-9);
 }

@@ -149,6 +149,24 @@ TEST_CASE("mesh: missing, unreadable and empty files are one-line errors", "[geo
     CHECK(load_error(s2).find("mesh shapes need a 3D scene") != std::string::npos);
 }
 
+TEST_CASE("mesh: malformed files found by fuzz/fuzz_mesh.cpp are MeshErrors, not aborts", "[geometry][mesh][3d]") {
+    // An OFF face with no vertices (" 0 3 2"): assimp's Triangulate step asserted and aborted the
+    // process until ValidateDataStructure ran first.
+    const fs::path f = fs::temp_directory_path() / "matpoint_fuzz_empty_face.off";
+    std::ofstream(f) << "OFF\n4 4 6\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n 0 3 2\n3 1 2 3\n";
+    CHECK_THROWS_AS(load_triangle_mesh(f.string()), MeshError);
+    // An index past the vertices: assimp's OFF reader clamps it; whatever comes back indexes
+    // only vertices that exist.
+    const fs::path g = fs::temp_directory_path() / "matpoint_fuzz_bad_index.off";
+    std::ofstream(g) << "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n";
+    try {
+        const TriangleMesh m = load_triangle_mesh(g.string());
+        for (const auto& face : m.faces)
+            for (int v : face) CHECK((v >= 0 && std::size_t(v) < m.vertices.size()));
+    } catch (const MeshError&) {
+    }
+}
+
 TEST_CASE("sampling: jittered and Poisson-disk bodies keep the exact mass, the seed makes them reproducible",
           "[geometry][2d][3d]") {
     Shape<2> disk;

@@ -46,8 +46,11 @@ TriangleMesh load_triangle_mesh(const std::string& path) {
     if (!std::filesystem::exists(path)) throw MeshError(path + ": no such mesh file");
     Assimp::Importer importer;
     // Keep positions only: normals, UVs and colours would stop nothing here but cost memory.
-    const aiScene* scene = importer.ReadFile(
-        path, aiProcess_Triangulate | aiProcess_PreTransformVertices | aiProcess_JoinIdenticalVertices);
+    // ValidateDataStructure runs first and turns a malformed file (a face without indices, an index
+    // past the vertices) into an error: Debian's assimp aborts on it in Triangulate otherwise
+    // (found by fuzz/fuzz_mesh.cpp).
+    const aiScene* scene = importer.ReadFile(path, aiProcess_ValidateDataStructure | aiProcess_Triangulate |
+                                                       aiProcess_PreTransformVertices | aiProcess_JoinIdenticalVertices);
     if (!scene || !scene->mRootNode)
         throw MeshError(path + ": cannot read mesh: " + std::string(importer.GetErrorString()));
     TriangleMesh out;

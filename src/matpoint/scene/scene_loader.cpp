@@ -247,13 +247,15 @@ LoadedScene<dim, T> build(json scene, const std::string& file) {
     } else {
         root.allow("solver");
     }
-    resolved["solver"] = {{"transfer", to_string(solver.transfer)},
-                          {"flip_ratio", solver.flip_ratio},
-                          {"kernel", solver.kernel == KernelType::linear  ? "linear"
-                                     : solver.kernel == KernelType::cubic ? "cubic"
-                                                                          : "quadratic"},
-                          {"cfl", solver.cfl},
-                          {"dt_max", solver.dt_max}};
+    json& solved = resolved["solver"];
+    solved = json::object();
+    solved["transfer"] = to_string(solver.transfer);
+    solved["flip_ratio"] = solver.flip_ratio;
+    solved["kernel"] = solver.kernel == KernelType::linear  ? "linear"
+                       : solver.kernel == KernelType::cubic ? "cubic"
+                                                            : "quadratic";
+    solved["cfl"] = solver.cfl;
+    solved["dt_max"] = solver.dt_max;
     if (solver.fixed_dt > 0) resolved["solver"]["dt"] = solver.fixed_dt;
     resolved["solver"]["fluid"] = projection_solver ? "projection" : "mpm";
     resolved["solver"]["advection"] = to_string(solver.advection);
