@@ -9,6 +9,7 @@ add_executable(matpoint_tests
   particle_update/test_particle_checks.cpp
   step/test_simulation.cpp
   step/test_projection.cpp
+  step/test_failure_modes.cpp
   scene/test_scene_loader.cpp
   geometry/test_mesh.cpp
   colliders/test_collider.cpp

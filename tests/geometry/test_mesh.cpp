@@ -155,6 +155,45 @@ TEST_CASE("mesh: malformed files found by fuzz/fuzz_mesh.cpp are MeshErrors, not
     const fs::path f = fs::temp_directory_path() / "matpoint_fuzz_empty_face.off";
     std::ofstream(f) << "OFF\n4 4 6\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n 0 3 2\n3 1 2 3\n";
     CHECK_THROWS_AS(load_triangle_mesh(f.string()), MeshError);
+    // A mangled cube OBJ whose extreme vertex has collinear neighbours: CGAL's is_outward_oriented
+    // asserted (an uncaught CGAL::Assertion_exception); the orientation now comes from the signed
+    // volume, and any CGAL failure is a MeshError.
+    const fs::path h = fs::temp_directory_path() / "matpoint_fuzz_collinear.obj";
+    {
+        static const char text[] = "\xdd""\xe9""matpoin.5 0.5\n"
+        "v 0.5 -0.5 0.5\n"
+        "v -0.5 iangles, closed\n"
+        "v -0.5 -0.5 -0.5\n"
+        "v 0.5 -0.5 -0.5\n"
+        "v -0.5 0.5 -0\xca""\xca""\n"
+        "v 0.5 0.5 -0.5\n"
+        "v -0.5 -0.5 0.5\n"
+        "v 0.5 -0.5 0.5\n"
+        "v -0.5 0.5 cob\n"
+        "v 0.5 0.5 0.5\n"
+        "f 1 3 4\n"
+        "f 1 4 2\n"
+        "f 5 6 8\n"
+        "f 5 8 7\n"
+        "f 1 2 6\n"
+        "f 1 6 5\n"
+        "f 3 7 8\n"
+        "f 3 8 4\n"
+        "f 1 5 7\n"
+        "\xa3""\xdf""1 7 3\n"
+        "f 2 4 8\n"
+        "f 2 8 6\n"
+        "";
+        std::ofstream(h, std::ios::binary).write(text, sizeof text - 1);
+    }
+    for (const auto inside : {InsideMethod::side_of_mesh, InsideMethod::winding_number})
+        for (const auto repair : {MeshRepair::none, MeshRepair::fill_holes}) {
+            try {
+                MeshSolid solid(load_triangle_mesh(h.string()), inside, repair, "collinear");
+                CHECK(solid.volume() >= 0);
+            } catch (const MeshError&) {
+            }
+        }
     // An index past the vertices: assimp's OFF reader clamps it; whatever comes back indexes
     // only vertices that exist.
     const fs::path g = fs::temp_directory_path() / "matpoint_fuzz_bad_index.off";

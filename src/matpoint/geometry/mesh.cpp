@@ -1,6 +1,7 @@
 #include "matpoint/geometry/mesh.h"
 
 #include <CGAL/AABB_face_graph_triangle_primitive.h>
+#include <CGAL/exceptions.h>
 #include <CGAL/AABB_traits.h>
 #include <CGAL/AABB_tree.h>
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
@@ -68,6 +69,10 @@ TriangleMesh load_triangle_mesh(const std::string& path) {
         for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
             const aiFace& face = mesh->mFaces[f];
             if (face.mNumIndices != 3) continue;  // points and lines bound nothing
+            for (unsigned k = 0; k < 3; ++k)
+                if (face.mIndices[k] >= mesh->mNumVertices)
+                    throw MeshError(path + ": face " + std::to_string(f) + " indexes vertex " +
+                                    std::to_string(face.mIndices[k]) + " of " + std::to_string(mesh->mNumVertices));
             out.faces.push_back({index[face.mIndices[0]], index[face.mIndices[1]], index[face.mIndices[2]]});
         }
     }
@@ -117,6 +122,15 @@ MeshSolid::~MeshSolid() = default;
 
 MeshSolid::MeshSolid(TriangleMesh input, InsideMethod inside, MeshRepair repair, const std::string& name)
     : m_impl(std::make_unique<Impl>()), m_method(inside) {
+    // A CGAL precondition a malformed mesh violates is a bad input, not an internal error.
+    try {
+        build(std::move(input), inside, repair, name);
+    } catch (const CGAL::Failure_exception& e) {
+        throw MeshError(name + ": CGAL cannot process this mesh (" + e.expression() + " in " + e.library() + ")");
+    }
+}
+
+void MeshSolid::build(TriangleMesh input, InsideMethod inside, MeshRepair repair, const std::string& name) {
     // Soup -> consistently oriented surface mesh (CGAL's soup repair drops degenerate faces).
     std::vector<Point> points;
     for (const auto& v : input.vertices) points.push_back(to_point(v));
@@ -169,8 +183,12 @@ MeshSolid::MeshSolid(TriangleMesh input, InsideMethod inside, MeshRepair repair,
     if (!m_report.closed && inside == InsideMethod::side_of_mesh)
         throw MeshError(name + ": hole filling left the mesh open (" + std::to_string(m_report.holes - m_report.holes_filled) +
                         " holes unfilled); try \"inside\": \"winding_number\"");
-    if (m_report.closed && !PMP::is_outward_oriented(mesh)) PMP::reverse_face_orientations(mesh);
-    m_volume = m_report.closed ? std::abs(PMP::volume(mesh)) : 0.0;
+    // Outward: a positive signed volume. (PMP::is_outward_oriented asserts on flat or degenerate
+    // extreme vertices, which fuzz/fuzz_mesh.cpp found; the signed volume is defined for any
+    // closed mesh.)
+    const double signed_volume = m_report.closed ? PMP::volume(mesh) : 0.0;
+    if (signed_volume < 0) PMP::reverse_face_orientations(mesh);
+    m_volume = std::abs(signed_volume);
     if (m_report.closed && !(m_volume > 0)) throw MeshError(name + ": degenerate mesh (zero volume)");
 
     {

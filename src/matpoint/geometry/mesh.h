@@ -76,6 +76,7 @@ public:
     bool segment_hit(const Vec<double, 3>& a, const Vec<double, 3>& b, Vec<double, 3>& normal) const;
 
 private:
+    void build(TriangleMesh input, InsideMethod inside, MeshRepair repair, const std::string& name);
     struct Impl;
     std::unique_ptr<Impl> m_impl;
     MeshReport m_report;
