@@ -59,10 +59,21 @@ target_link_libraries(matpoint_geometry
   PRIVATE CGAL::CGAL assimp::assimp matpoint::warnings)
 
 # ---- core: the simulation (Eigen, TBB, nlohmann_json; colliders use geometry) ---------------------
+# The one place where the core is instantiated: one generated translation unit per scalar type and
+# dimension (src/matpoint/step/simulation_impl.h holds the definitions), compiled in parallel.
+set(MATPOINT_INSTANCES "double,2" "double,3" "float,2" "float,3")
+set(MATPOINT_INSTANCE_SOURCES)
+foreach(instance ${MATPOINT_INSTANCES})
+  string(REPLACE "," "_" suffix "${instance}")
+  set(file "${CMAKE_CURRENT_BINARY_DIR}/generated/simulation_${suffix}.cpp")
+  file(CONFIGURE OUTPUT "${file}" CONTENT
+    "#include \"matpoint/step/simulation_impl.h\"\ntemplate class matpoint::Simulation<${instance}>;\n")
+  list(APPEND MATPOINT_INSTANCE_SOURCES "${file}")
+endforeach()
 add_library(matpoint_core STATIC
   src/matpoint/core/json_reader.cpp
   src/matpoint/colliders/collider.cpp
-  src/matpoint/step/simulation.cpp)
+  ${MATPOINT_INSTANCE_SOURCES})
 add_library(matpoint::core ALIAS matpoint_core)
 target_include_directories(matpoint_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(matpoint_core
@@ -98,6 +109,10 @@ target_link_libraries(matpoint_app
   PRIVATE matpoint::warnings)
 add_executable(matpoint src/app/main.cpp)
 target_link_libraries(matpoint PRIVATE matpoint_app matpoint::warnings)
+
+# The verification studies' driver (scripts/verify runs it and draws the report).
+add_executable(matpoint_verify verify/matpoint_verify.cpp)
+target_link_libraries(matpoint_verify PRIVATE matpoint::scene matpoint::warnings)
 
 # Memory bandwidth (bench/stream.cpp) for the roofline ratio of the benchmark figures.
 add_executable(matpoint_stream bench/stream.cpp)

@@ -21,10 +21,14 @@ install_missing_packages() {
 }
 
 # Configure (once) and build Release into $BUILD_DIR; extra arguments go to cmake's configure.
+# BUILD_TARGETS (an array, default: all) limits what is built.
+BUILD_TARGETS=()
 build_matpoint() {
   install_missing_packages
   if [[ ! -f "$BUILD_DIR/Makefile" ]]; then
     cmake -S "$ROOT" -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release "$@" >&2
   fi
-  cmake --build "$BUILD_DIR" --parallel "$(nproc)" >&2
+  local targets=()
+  for t in "${BUILD_TARGETS[@]}"; do targets+=(--target "$t"); done
+  cmake --build "$BUILD_DIR" --parallel "$(nproc)" "${targets[@]}" >&2
 }

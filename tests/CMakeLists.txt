@@ -24,9 +24,11 @@ add_dependencies(matpoint_tests matpoint)
 # One ctest test per Catch2 test case; [slow] cases are registered but labelled, so that
 # `ctest -LE slow` leaves them out.
 if(MATPOINT_SANITIZE)
-  # scripts/test --sanitize: the fast 2D cases and the input, app and io cases (instrumented code
-  # runs several times slower; the 3D studies add little the 2D ones do not cover).
-  catch_discover_tests(matpoint_tests TEST_SPEC "[2d]~[slow],[app]~[slow],[scene]~[slow],[io]~[slow]"
+  # scripts/test --sanitize: the fast 2D cases and the input, app and io cases. Instrumented code runs
+  # 5-10x slower, so cases tagged [long] (over ~10 s under the sanitizers: long physical times, many
+  # runs) stay out; the same code paths run in the shorter cases.
+  catch_discover_tests(matpoint_tests
+                       TEST_SPEC "[2d]~[slow]~[long],[app]~[slow]~[long],[scene]~[slow]~[long],[io]~[slow]~[long]"
                        PROPERTIES LABELS fast2d TIMEOUT 1200)
 else()
   catch_discover_tests(matpoint_tests TEST_SPEC "~[slow]" PROPERTIES TIMEOUT 600)

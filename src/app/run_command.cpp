@@ -117,9 +117,9 @@ constexpr const char* mesh_help =
 /// Progress on stderr: one self-updating line on a terminal, plain log lines otherwise.
 struct Progress {
     bool tty = isatty(fileno(stderr)) != 0;
-    /// done: frames simulated by this process (a resumed run starts later), for the ETA.
-    void frame(int f, int frames, int done, double t, const StepSummary& s, double wall, double total_wall) const {
-        const double eta = done > 0 ? total_wall / done * (frames - f) : 0;
+    /// simulated: frames simulated by this process (a resumed run starts later), for the ETA.
+    void frame(int f, int frames, int simulated, double t, const StepSummary& s, double wall, double total_wall) const {
+        const double eta = simulated > 0 ? total_wall / simulated * (frames - f) : 0;
         const double rate = wall > 0 ? double(s.steps) / wall : 0;
         if (tty) {
             const int width = 24, done = int(std::lround(double(width) * f / frames));

@@ -399,7 +399,7 @@ void check_same_frame(const fs::path& a, const fs::path& b, int frame) {
 }  // namespace
 
 TEST_CASE("resume: after SIGKILL or SIGINT the resumed run's final frame is the uninterrupted run's, bit for bit",
-          "[app][2d]") {
+          "[long][app][2d]") {
     const fs::path scene = write_scene("matpoint_resume.json", resume_scene);
     const fs::path ref = fs::temp_directory_path() / "matpoint_resume_ref";
     fs::remove_all(ref);

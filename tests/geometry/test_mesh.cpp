@@ -207,7 +207,7 @@ TEST_CASE("mesh: malformed files found by fuzz/fuzz_mesh.cpp are MeshErrors, not
 }
 
 TEST_CASE("sampling: jittered and Poisson-disk bodies keep the exact mass, the seed makes them reproducible",
-          "[geometry][2d][3d]") {
+          "[long][geometry][2d][3d]") {
     Shape<2> disk;
     disk.type = ShapeType::sphere;
     disk.center = Vec<double, 2>(0.5, 0.5);

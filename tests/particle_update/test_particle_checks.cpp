@@ -101,7 +101,7 @@ TEST_CASE("checks: energy the step did not account for is caught at the next ste
 }
 
 TEST_CASE("checks: colliding disks [Sulsky et al. 1994] stay inside the energy budget for PIC, FLIP 1.0 and APIC",
-          "[particle_update][2d]") {
+          "[long][particle_update][2d]") {
     for (const Transfer t : {Transfer::pic, Transfer::flip, Transfer::apic}) {
         SolverSettings s;
         s.transfer = t;

@@ -83,7 +83,7 @@ TEST_CASE("failure modes: the linear kernel's cell-crossing noise against the qu
 }
 
 TEST_CASE("failure modes: FLIP 1.0 keeps energy but grows velocity noise, PIC dissipates, APIC does neither "
-          "[Jiang et al. 2015]",
+          "[long][Jiang et al. 2015]",
           "[failure][2d]") {
     // A rigidly spinning elastic disk (2 rad/s, no gravity): the exact motion keeps its kinetic
     // energy and its velocity field stays omega x r. Noise: the RMS of v - omega x r after fitting
@@ -131,7 +131,7 @@ TEST_CASE("failure modes: FLIP 1.0 keeps energy but grows velocity noise, PIC di
     CHECK(apic.energy > 0.95);
 }
 
-TEST_CASE("failure modes: extreme compression inverts particles; neo-Hookean stops at J <= 0, fixed-corotated "
+TEST_CASE("failure modes: extreme compression inverts particles, neo-Hookean stops at J <= 0, fixed-corotated "
           "passes through [Stomakhin et al. 2012]",
           "[failure][2d]") {
     // A block thrown at the sticky floor at 30 m/s with a fixed step of 8e-4 s: its bottom layer moves
@@ -171,7 +171,7 @@ TEST_CASE("failure modes: extreme compression inverts particles; neo-Hookean sto
 
 TEST_CASE("failure modes: a weakly compressible fluid with a small bulk modulus compresses by rho g h / K and "
           "runs sqrt(K) faster [Monaghan 1994]",
-          "[failure][2d]") {
+          "[long][failure][2d]") {
     // A 0.4 m water column released at rest, for two bulk moduli: the mean bottom compression
     // 1 - J against rho g h / K, and the number of steps (dt ~ dx sqrt(rho / K)).
     struct Result {

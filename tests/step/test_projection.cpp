@@ -112,7 +112,7 @@ TEST_CASE("projection: after the pressure solve the fluid cells' divergence is b
 }
 
 TEST_CASE("projection: a tank at rest stays at rest for 2 s, pressure = rho g depth within 2% (hydrostatics)",
-          "[projection][2d]") {
+          "[long][projection][2d]") {
     SolverSettings s;
     s.dt_max = 5e-3;
     s.cfl = 1;
@@ -197,7 +197,7 @@ TEST_CASE("projection: Taylor-Green vortex in a closed slip box decays as exp(-2
 }
 
 TEST_CASE("projection: 2D dam break front follows Martin & Moyce (1952, n^2 = 2) within 10% for T in [0.5, 2.5]",
-          "[projection][2d]") {
+          "[long][projection][2d]") {
     const fs::path ref_file = fs::path(MATPOINT_SOURCE_DIR) / ".." / "shared" / "reference" /
                               "dam_break_martin_moyce_1952.csv";
     if (!fs::exists(ref_file)) {
@@ -234,7 +234,7 @@ TEST_CASE("projection: 2D dam break front follows Martin & Moyce (1952, n^2 = 2)
     run(Transfer::flip);  // reported
 }
 
-TEST_CASE("projection: the fluid volume of a sloshing tank stays within 1% over 10 s", "[projection][2d]") {
+TEST_CASE("projection: the fluid volume of a sloshing tank stays within 1% over 10 s", "[long][projection][2d]") {
     SolverSettings s;
     s.cfl = 1;
     s.dt_max = 0.01;
@@ -254,7 +254,7 @@ TEST_CASE("projection: the fluid volume of a sloshing tank stays within 1% over 
 
 TEST_CASE("projection: an MPM block sinking into projection water raises its level by the displaced volume "
           "(one-way coupling: u.n = u_solid.n on the block)",
-          "[projection][2d]") {
+          "[long][projection][2d]") {
     // Tank 0.4 m wide, a liquid 0.1 m deep (viscosity 50 Pa s, so that the splash settles); a stiff
     // 0.1 x 0.1 m block (3000 kg/m^3) falls in and rests on the floor, fully submerged: the level
     // becomes (0.4 * 0.1 + 0.1 * 0.1) / 0.4 = 0.125 m.

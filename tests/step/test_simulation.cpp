@@ -77,7 +77,7 @@ TEST_CASE("free fall: centre of mass is the discrete symplectic-Euler solution, 
 }
 
 TEST_CASE("rest: an elastic block without gravity stays at rest (max |v| < 1e-9 m/s after 100 steps)",
-          "[step][2d][3d]") {
+          "[long][step][2d][3d]") {
     auto check = [](auto dim_tag, const char* material) {
         constexpr int dim = decltype(dim_tag)::value;
         Simulation<double, dim> sim = make_sim<dim>(0.02, Vec<double, dim>::Zero());
@@ -143,7 +143,7 @@ TEST_CASE("neo-Hookean inversion stops the run with step, time, particle, body a
     }
 }
 
-TEST_CASE("determinism: bitwise identical particles for 1, 2 and 8 threads and between runs", "[step][2d][3d]") {
+TEST_CASE("determinism: bitwise identical particles for 1, 2 and 8 threads and between runs", "[long][step][2d][3d]") {
     auto run = [](auto dim_tag, int threads) {
         constexpr int dim = decltype(dim_tag)::value;
         tbb::global_control c(tbb::global_control::max_allowed_parallelism, threads);
@@ -221,7 +221,7 @@ double worst_pressure_error(const Simulation<double, 2>& sim, double kappa, doub
 
 }  // namespace
 
-TEST_CASE("water column: hydrostatic start keeps p = kappa (1 - J) within 10% of rho g depth", "[step][2d]") {
+TEST_CASE("water column: hydrostatic start keeps p = kappa (1 - J) within 10% of rho g depth", "[long][step][2d]") {
     LoadedScene<2> s = water_column("hydrostatic", 0.5);
     const double e0 = worst_pressure_error(*s.sim, 2e5, 0.4);
     CHECK(e0 < 1e-3);  // the initial state itself
@@ -235,7 +235,7 @@ TEST_CASE("water column: hydrostatic start keeps p = kappa (1 - J) within 10% of
 }
 
 TEST_CASE("water column: released at J = 1 it rings, the pressure averaged over periods is rho g depth",
-          "[step][2d]") {
+          "[long][step][2d]") {
     // Acoustic period of the column 4 h / c = 4 * 0.4 / 14.1 = 0.113 s [Kinsler et al., closed-open pipe].
     LoadedScene<2> s = water_column("rest", 1.0);
     Simulation<double, 2>& sim = *s.sim;
@@ -269,7 +269,7 @@ TEST_CASE("water column: released at J = 1 it rings, the pressure averaged over 
     }
 }
 
-TEST_CASE("wall friction: a block sliding on the floor decelerates at mu g [Coulomb]", "[step][grid_update][2d]") {
+TEST_CASE("wall friction: a block sliding on the floor decelerates at mu g [Coulomb]", "[long][step][grid_update][2d]") {
     // Stiff block (c = 110 m/s) so that it settles quickly; mu = 0.2: a = 1.962 m/s^2, stop after 0.51 s.
     const double mu = 0.2, v0 = 1.0;
     SolverSettings s;
@@ -295,7 +295,7 @@ TEST_CASE("wall friction: a block sliding on the floor decelerates at mu g [Coul
     CHECK(std::abs(vx()) < 0.02);  // stopped, and friction never reverses the motion
 }
 
-TEST_CASE("wall modes: sticky stops, slip slides without friction", "[step][grid_update][2d]") {
+TEST_CASE("wall modes: sticky stops, slip slides without friction", "[long][step][grid_update][2d]") {
     auto final_vx = [](BoundaryMode mode) {
         Domain<double, 2> d;
         d.min = Vec<double, 2>(0, 0);

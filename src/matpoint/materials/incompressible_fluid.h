@@ -15,7 +15,7 @@ struct IncompressibleFluid {
     static constexpr const char* name = "incompressible_fluid";
     static constexpr bool uses_F = false;
     static constexpr bool requires_positive_J = false;
-    /// Solved by pressure projection on the MAC grid, not by MPM (step/simulation.cpp).
+    /// Solved by pressure projection on the MAC grid, not by MPM (step/simulation_impl.h).
     static constexpr bool projection = true;
 
     struct Params {

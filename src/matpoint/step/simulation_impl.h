@@ -1,3 +1,7 @@
+#pragma once
+/// The definitions of Simulation<T, dim>'s members. Included only by the explicit instantiations,
+/// which CMakeLists.txt generates (MATPOINT_INSTANCES: one translation unit per scalar type and
+/// dimension, so that a parallel build compiles them at once).
 #include "matpoint/step/simulation.h"
 
 #include <algorithm>
@@ -20,7 +24,7 @@
 
 namespace matpoint {
 
-namespace {
+namespace detail {
 /// Adds the seconds since construction to `into` on destruction.
 struct StageTimer {
     double& into;
@@ -28,7 +32,8 @@ struct StageTimer {
     explicit StageTimer(double& s) : into(s) {}
     ~StageTimer() { into += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); }
 };
-}  // namespace
+}  // namespace detail
+using detail::StageTimer;
 
 template <class T, int dim>
 Simulation<T, dim>::Simulation(const Domain<T, dim>& domain, T dx, const Vec<T, dim>& gravity,
@@ -473,11 +478,5 @@ Totals<T, dim> Simulation<T, dim>::totals() const {
     }
     return t;
 }
-
-// The one place where the core is instantiated.
-template class Simulation<double, 2>;
-template class Simulation<double, 3>;
-template class Simulation<float, 2>;
-template class Simulation<float, 3>;
 
 }  // namespace matpoint
