@@ -45,8 +45,10 @@ def speed_accuracy_chart(problem, title, ylabel, png):
         if not pts:
             continue
         ax.loglog([r["wall_seconds"] for r in pts], [r["error"] for r in pts], "o-", label=LABEL[m])
-        for r in pts:
-            ax.annotate(f"dx={r['dx']:g}", (r["wall_seconds"], r["error"]), fontsize=6, alpha=0.6)
+        if m in ("pic", "apic"):  # the outer curves carry the resolutions (the FLIPs lie between)
+            for r in pts:
+                ax.annotate(f"dx={r['dx']:g}", (r["wall_seconds"], r["error"]), fontsize=7, alpha=0.7,
+                            xytext=(4, -10 if m == "apic" else 4), textcoords="offset points")
     ax.set_xlabel("wall seconds (2 threads)")
     ax.set_ylabel(ylabel)
     ax.set_title(title)
