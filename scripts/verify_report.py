@@ -59,6 +59,17 @@ def speed_accuracy_chart(problem, title, ylabel, png):
     plt.close(fig)
 
 
+def run_table(problem, error_header, extra_header, extra_format):
+    """One row per run: method, dx, particles, steps, wall, error, extra."""
+    lines = [f"| method | dx [m] | particles | steps | wall [s] | {error_header} | {extra_header} |",
+             "|---|---|---|---|---|---|---|"]
+    for m in METHODS:
+        for r in sorted(by[problem][m], key=lambda r: -r["dx"]):
+            lines.append(f"| {LABEL[m]} | {r['dx']:g} | {r['particles']} | {r['steps']} | {r['wall_seconds']:.3g} | "
+                         f"{r['error']:.3g} | {format(r['extra_value'], extra_format)} |")
+    return lines
+
+
 def fastest_per_level(problem, levels):
     """For each error level, the run that reaches it in the least wall time."""
     lines = []
@@ -90,13 +101,8 @@ if by["bar"]:
            "relative to the amplitude; period error from the zero crossings.",
            "",
            "![bar](bar_speed_accuracy.png)",
-           "",
-           "| method | dx [m] | particles | steps | wall [s] | RMS error | period error |",
-           "|---|---|---|---|---|---|---|"]
-    for m in METHODS:
-        for r in sorted(by["bar"][m], key=lambda r: -r["dx"]):
-            md.append(f"| {LABEL[m]} | {r['dx']:g} | {r['particles']} | {r['steps']} | {r['wall_seconds']:.3g} | "
-                      f"{r['error']:.3g} | {r['extra_value']:+.3g} |")
+           ""]
+    md += run_table("bar", "RMS error", "period error", "+.3g")
     md += ["", "Observed order (least-squares slope of log error against log dx):", "",
            "| method | order |", "|---|---|"]
     for m in METHODS:
@@ -111,13 +117,8 @@ if by["disk"]:
            "",
            "An elastic disk (r = 0.2 m, E = 100 kPa) spinning rigidly at 2 rad/s without gravity for 1 s.",
            "Exact: angular momentum and kinetic energy constant [Jiang et al. 2015, fig. 4].",
-           "",
-           "| method | dx [m] | particles | steps | wall [s] | abs(L/L0 - 1) | E/E0 |",
-           "|---|---|---|---|---|---|---|"]
-    for m in METHODS:
-        for r in sorted(by["disk"][m], key=lambda r: -r["dx"]):
-            md.append(f"| {LABEL[m]} | {r['dx']:g} | {r['particles']} | {r['steps']} | {r['wall_seconds']:.3g} | "
-                      f"{r['error']:.3g} | {r['extra_value']:.4g} |")
+           ""]
+    md += run_table("disk", "abs(L/L0 - 1)", "E/E0", ".4g")
     md.append("")
 
 # ---- colliding disks -------------------------------------------------------------------------
@@ -128,13 +129,8 @@ if by["disks"]:
            "at +-(0.1, 0.1) m/s, E = 1 kPa, nu = 0.3, rho = 1000 kg/m^3, to t = 3 s (they touch near 1.6 s).",
            "Momentum is exact for every transfer (the walls, which the disks leave at once, are the only",
            "external force); the kinetic energy after the collision shows each transfer's dissipation.",
-           "",
-           "| method | dx [m] | particles | steps | wall [s] | momentum change / p_disk | kinetic E(3 s) / E(0) |",
-           "|---|---|---|---|---|---|---|"]
-    for m in METHODS:
-        for r in sorted(by["disks"][m], key=lambda r: -r["dx"]):
-            md.append(f"| {LABEL[m]} | {r['dx']:g} | {r['particles']} | {r['steps']} | {r['wall_seconds']:.3g} | "
-                      f"{r['error']:.3g} | {r['extra_value']:.4g} |")
+           ""]
+    md += run_table("disks", "momentum change / p_disk", "kinetic E(3 s) / E(0)", ".4g")
     md.append("")
 
 md += ["## Not yet in this report", "",

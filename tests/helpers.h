@@ -35,6 +35,17 @@ Mat<double, dim> random_rotation(std::mt19937& rng) {
     return Q;
 }
 
+/// A simulation of the box [lo, hi] (default the unit box) with walls of the given mode.
+template <int dim>
+Simulation<double, dim> box_simulation(double dx, const Vec<double, dim>& gravity, const SolverSettings& s = {},
+                                       BoundaryMode mode = BoundaryMode::slip,
+                                       const Vec<double, dim>& lo = Vec<double, dim>::Zero(),
+                                       const Vec<double, dim>& hi = Vec<double, dim>::Ones()) {
+    Domain<double, dim> d;
+    d.min = lo, d.max = hi, d.boundary = mode;
+    return Simulation<double, dim>(d, dx, gravity, s);
+}
+
 /// Fills a shape with lattice particles of one material into sim (as the scene loader does).
 template <int dim>
 int add_body(Simulation<double, dim>& sim, const std::string& name, int material, const Shape<dim>& shape,

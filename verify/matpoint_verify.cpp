@@ -52,11 +52,18 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-Simulation<double, 2> make_sim(const Vec<double, 2>& lo, const Vec<double, 2>& hi, double dx, const Vec<double, 2>& g,
-                               const SolverSettings& s, BoundaryMode mode) {
-    Domain<double, 2> d;
-    d.min = lo, d.max = hi, d.boundary = mode;
-    return Simulation<double, 2>(d, dx, g, s);
+/// A zero-gravity simulation of [lo, hi] with the method's transfer and one neo-Hookean material
+/// (density 1000 kg/m^3) of Young's modulus E and Poisson ratio nu; `material` gets its index.
+Simulation<double, 2> method_simulation(const Method& m, double dx, BoundaryMode mode, const Vec<double, 2>& lo,
+                                        const Vec<double, 2>& hi, double E, double nu, int& material) {
+    SolverSettings s;
+    s.transfer = m.transfer;
+    s.flip_ratio = m.flip;
+    Simulation<double, 2> sim = test::box_simulation<2>(dx, Vec<double, 2>::Zero(), s, mode, lo, hi);
+    material = sim.add_material(test::material_from<2>(R"({"model": "neo_hookean", "density": 1000, "youngs_modulus": )" +
+                                                       std::to_string(E) + R"(, "poisson_ratio": )" + std::to_string(nu) +
+                                                       "}"));
+    return sim;
 }
 
 // ---- bar --------------------------------------------------------------------------------------
@@ -66,14 +73,10 @@ void bar(bool quick) {
     const std::vector<double> dxs = quick ? std::vector<double>{0.05, 0.025} : std::vector<double>{0.05, 0.025, 0.0125, 0.00625};
     for (const Method& m : methods)
         for (double dx : dxs) {
-            SolverSettings s;
-            s.transfer = m.transfer;
-            s.flip_ratio = m.flip;
             // Sticky walls: the left one fixes the bar's end; the others are 0.2 m away.
-            Simulation<double, 2> sim = make_sim(Vec<double, 2>(0, 0), Vec<double, 2>(1.2, 0.5), dx, Vec<double, 2>::Zero(), s,
-                                                 BoundaryMode::sticky);
-            const int mat = sim.add_material(test::material_from<2>(
-                R"({"model": "neo_hookean", "density": 1000, "youngs_modulus": 1e4, "poisson_ratio": 0})"));
+            int mat = 0;
+            Simulation<double, 2> sim = method_simulation(m, dx, BoundaryMode::sticky, Vec<double, 2>(0, 0),
+                                                          Vec<double, 2>(1.2, 0.5), E, 0.0, mat);
             test::add_body<2>(sim, "bar", mat, test::box<2>(Vec<double, 2>(0, 0.2), Vec<double, 2>(L, 0.2 + h)), 4,
                               Vec<double, 2>::Zero());
             auto& p = sim.particles();
@@ -115,13 +118,9 @@ void disk(bool quick) {
     const std::vector<double> dxs = quick ? std::vector<double>{0.04, 0.02} : std::vector<double>{0.04, 0.02, 0.01};
     for (const Method& m : methods)
         for (double dx : dxs) {
-            SolverSettings s;
-            s.transfer = m.transfer;
-            s.flip_ratio = m.flip;
-            Simulation<double, 2> sim = make_sim(Vec<double, 2>(0, 0), Vec<double, 2>(1, 1), dx, Vec<double, 2>::Zero(), s,
-                                                 BoundaryMode::slip);
-            const int mat = sim.add_material(test::material_from<2>(
-                R"({"model": "neo_hookean", "density": 1000, "youngs_modulus": 1e5, "poisson_ratio": 0.3})"));
+            int mat = 0;
+            Simulation<double, 2> sim = method_simulation(m, dx, BoundaryMode::slip, Vec<double, 2>::Zero(),
+                                                          Vec<double, 2>::Ones(), 1e5, 0.3, mat);
             const Vec<double, 2> c(0.5, 0.5);
             test::add_body<2>(sim, "disk", mat, test::sphere<2>(c, 0.2), 4, Vec<double, 2>::Zero());
             auto& p = sim.particles();
@@ -143,13 +142,9 @@ void disks(bool quick) {
     const std::vector<double> dxs = quick ? std::vector<double>{0.04} : std::vector<double>{0.04, 0.02};
     for (const Method& m : methods)
         for (double dx : dxs) {
-            SolverSettings s;
-            s.transfer = m.transfer;
-            s.flip_ratio = m.flip;
-            Simulation<double, 2> sim = make_sim(Vec<double, 2>(0, 0), Vec<double, 2>(1, 1), dx, Vec<double, 2>::Zero(), s,
-                                                 BoundaryMode::separate);
-            const int mat = sim.add_material(test::material_from<2>(
-                R"({"model": "neo_hookean", "density": 1000, "youngs_modulus": 1000, "poisson_ratio": 0.3})"));
+            int mat = 0;
+            Simulation<double, 2> sim = method_simulation(m, dx, BoundaryMode::separate, Vec<double, 2>::Zero(),
+                                                          Vec<double, 2>::Ones(), 1000, 0.3, mat);
             test::add_body<2>(sim, "a", mat, test::sphere<2>(Vec<double, 2>(0.2, 0.2), 0.2), 4, Vec<double, 2>(0.1, 0.1));
             test::add_body<2>(sim, "b", mat, test::sphere<2>(Vec<double, 2>(0.8, 0.8), 0.2), 4, Vec<double, 2>(-0.1, -0.1));
             const auto start = sim.totals();
@@ -163,7 +158,7 @@ void disks(bool quick) {
             }
             const double wall = seconds_since(t0);
             const auto end = sim.totals();
-            const double energy_ratio = sim.energy_budget().initial > 0 ? end.kinetic_energy / start.kinetic_energy : 0;
+            const double energy_ratio = end.kinetic_energy / start.kinetic_energy;
             row("disks", m.name, dx, sim.particles().size(), sim.step_index(), wall,
                 (end.momentum - start.momentum).norm() / p_one, "momentum_change_rel",
                 failed.empty() ? "kinetic_ratio_t3=" + std::to_string(energy_ratio) : "failed");

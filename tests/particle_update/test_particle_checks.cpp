@@ -13,13 +13,6 @@ using namespace matpoint;
 
 namespace {
 
-Simulation<double, 2> make_sim(double dx, const Vec<double, 2>& g, SolverSettings s = {},
-                               BoundaryMode mode = BoundaryMode::slip) {
-    Domain<double, 2> d;
-    d.boundary = mode;
-    return Simulation<double, 2>(d, dx, g, s);
-}
-
 /// The message of the SimulationError that stepping to t_end throws ("" if none).
 std::string failure(Simulation<double, 2>& sim, double t_end) {
     try {
@@ -35,7 +28,7 @@ const char* jelly = R"({"model": "neo_hookean", "density": 1000, "youngs_modulus
 }  // namespace
 
 TEST_CASE("checks: J past a material's J_max stops the step and names the bounds", "[particle_update][2d]") {
-    Simulation<double, 2> sim = make_sim(0.02, Vec<double, 2>::Zero());
+    Simulation<double, 2> sim = test::box_simulation<2>(0.02, Vec<double, 2>::Zero());
     const int mat = sim.add_material(test::material_from<2>(std::string(jelly) + R"(, "J_max": 1.05})", "foam"));
     const int body = test::add_body<2>(sim, "ball", mat, test::sphere<2>(Vec<double, 2>(0.5, 0.5), 0.15), 4,
                                        Vec<double, 2>::Zero());
@@ -68,7 +61,7 @@ TEST_CASE("checks: J bounds in material JSON are validated", "[particle_update][
 TEST_CASE("checks: a particle stepping more than a cell past the walls stops the run", "[particle_update][2d]") {
     SolverSettings s;
     s.fixed_dt = 1e-3;
-    Simulation<double, 2> sim = make_sim(0.02, Vec<double, 2>::Zero(), s);
+    Simulation<double, 2> sim = test::box_simulation<2>(0.02, Vec<double, 2>::Zero(), s);
     const int mat = sim.add_material(test::material_from<2>(std::string(jelly) + "}", "jelly"));
     // 2000 m/s: 2 m, a hundred cells, in one step (a CFL number of 100).
     test::add_body<2>(sim, "bullet", mat, test::box<2>(Vec<double, 2>(0.4, 0.4), Vec<double, 2>(0.5, 0.5)), 4,
@@ -81,7 +74,7 @@ TEST_CASE("checks: a particle stepping more than a cell past the walls stops the
 }
 
 TEST_CASE("checks: energy the step did not account for is caught at the next step", "[particle_update][2d]") {
-    Simulation<double, 2> sim = make_sim(0.02, Vec<double, 2>(0, -9.81));
+    Simulation<double, 2> sim = test::box_simulation<2>(0.02, Vec<double, 2>(0, -9.81));
     const int mat = sim.add_material(test::material_from<2>(std::string(jelly) + "}", "jelly"));
     test::add_body<2>(sim, "block", mat, test::box<2>(Vec<double, 2>(0.3, 0.5), Vec<double, 2>(0.6, 0.7)), 4,
                       Vec<double, 2>::Zero());
@@ -106,7 +99,7 @@ TEST_CASE("checks: colliding disks [Sulsky et al. 1994] stay inside the energy b
         SolverSettings s;
         s.transfer = t;
         s.flip_ratio = 1.0;
-        Simulation<double, 2> sim = make_sim(0.02, Vec<double, 2>::Zero(), s, BoundaryMode::separate);
+        Simulation<double, 2> sim = test::box_simulation<2>(0.02, Vec<double, 2>::Zero(), s, BoundaryMode::separate);
         const int mat = sim.add_material(test::material_from<2>(
             R"({"model": "neo_hookean", "density": 1000, "youngs_modulus": 1000, "poisson_ratio": 0.3})", "disk"));
         // Closer than in the paper, so that they collide within 0.5 s.

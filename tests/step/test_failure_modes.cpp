@@ -14,13 +14,6 @@ using namespace matpoint;
 
 namespace {
 
-Simulation<double, 2> make_sim(double dx, const Vec<double, 2>& g, SolverSettings s = {},
-                               BoundaryMode mode = BoundaryMode::slip) {
-    Domain<double, 2> d;
-    d.boundary = mode;
-    return Simulation<double, 2>(d, dx, g, s);
-}
-
 /// Grid-scale roughness of a particle field f: RMS over particles of f_p minus the mean of f over
 /// the particles within 1.5 dx of p (a box filter one kernel wide), so smooth fields score ~0 and
 /// cell-to-cell oscillation scores its amplitude.
@@ -62,7 +55,7 @@ TEST_CASE("failure modes: the linear kernel's cell-crossing noise against the qu
     auto drop = [](KernelType k) {
         SolverSettings s;
         s.kernel = k;
-        Simulation<double, 2> sim = make_sim(0.02, Vec<double, 2>(0, -9.81), s);
+        Simulation<double, 2> sim = test::box_simulation<2>(0.02, Vec<double, 2>(0, -9.81), s);
         const int mat = sim.add_material(test::material_from<2>(jelly));
         test::add_body<2>(sim, "block", mat, test::box<2>(Vec<double, 2>(0.3, 0.15), Vec<double, 2>(0.7, 0.35)), 4,
                           Vec<double, 2>::Zero());
@@ -95,7 +88,7 @@ TEST_CASE("failure modes: FLIP 1.0 keeps energy but grows velocity noise, PIC di
         SolverSettings s;
         s.transfer = t;
         s.flip_ratio = flip;
-        Simulation<double, 2> sim = make_sim(0.02, Vec<double, 2>::Zero(), s);
+        Simulation<double, 2> sim = test::box_simulation<2>(0.02, Vec<double, 2>::Zero(), s);
         const int mat = sim.add_material(test::material_from<2>(jelly));
         const Vec<double, 2> c(0.5, 0.5);
         test::add_body<2>(sim, "disk", mat, test::sphere<2>(c, 0.2), 4, Vec<double, 2>::Zero());
@@ -142,7 +135,7 @@ TEST_CASE("failure modes: extreme compression inverts particles, neo-Hookean sto
     auto slam = [](const char* model) {
         SolverSettings s;
         s.fixed_dt = 8e-4;
-        Simulation<double, 2> sim = make_sim(0.02, Vec<double, 2>(0, -9.81), s, BoundaryMode::sticky);
+        Simulation<double, 2> sim = test::box_simulation<2>(0.02, Vec<double, 2>(0, -9.81), s, BoundaryMode::sticky);
         const int mat = sim.add_material(test::material_from<2>(
             std::string(R"({"model": ")") + model + R"(", "density": 1000, "youngs_modulus": 1e4, "poisson_ratio": 0.3})"));
         test::add_body<2>(sim, "cube", mat, test::box<2>(Vec<double, 2>(0.3, 0.0), Vec<double, 2>(0.6, 0.3)), 4,
@@ -181,7 +174,7 @@ TEST_CASE("failure modes: a weakly compressible fluid with a small bulk modulus 
     auto column = [](double K) {
         SolverSettings s;
         s.cfl = 0.4;
-        Simulation<double, 2> sim = make_sim(0.02, Vec<double, 2>(0, -9.81), s);
+        Simulation<double, 2> sim = test::box_simulation<2>(0.02, Vec<double, 2>(0, -9.81), s);
         const int mat = sim.add_material(test::material_from<2>(
             R"({"model": "volumetric_fluid", "density": 1000, "bulk_modulus": )" + std::to_string(K) + "}"));
         test::add_body<2>(sim, "water", mat, test::box<2>(Vec<double, 2>(0.0, 0.0), Vec<double, 2>(1.0, 0.4)), 4,

@@ -16,11 +16,7 @@ namespace {
 template <int dim>
 Simulation<double, dim> make_sim(double dx, const Vec<double, dim>& g, SolverSettings s = {},
                                  BoundaryMode mode = BoundaryMode::slip) {
-    Domain<double, dim> d;
-    d.min = Vec<double, dim>::Zero();
-    d.max = Vec<double, dim>::Ones();
-    d.boundary = mode;
-    return Simulation<double, dim>(d, dx, g, s);
+    return test::box_simulation<dim>(dx, g, s, mode);
 }
 
 const char* jelly = R"({"model": "neo_hookean", "density": 1000, "youngs_modulus": 1e5, "poisson_ratio": 0.3})";
