@@ -24,7 +24,10 @@ by = defaultdict(lambda: defaultdict(list))
 for r in rows:
     by[r["problem"]][r["method"]].append(r)
 METHODS = ["pic", "flip0.95", "flip0.99", "apic"]
-LABEL = {"pic": "PIC", "flip0.95": "FLIP 0.95", "flip0.99": "FLIP 0.99", "apic": "APIC"}
+LABEL = {"pic": "PIC", "flip0.95": "FLIP 0.95", "flip0.99": "FLIP 0.99", "apic": "APIC",
+         "wc_K2e5": "volumetric_fluid K = 0.2 MPa", "wc_K2e6": "volumetric_fluid K = 2 MPa",
+         "projection": "incompressible_fluid (projection)"}
+FLUIDS = ["wc_K2e5", "wc_K2e6", "projection"]
 
 
 def slope(points):
@@ -59,14 +62,15 @@ def speed_accuracy_chart(problem, title, ylabel, png):
     plt.close(fig)
 
 
-def run_table(problem, error_header, extra_header, extra_format):
-    """One row per run: method, dx, particles, steps, wall, error, extra."""
+def run_table(problem, error_header, extra_header, extra_format, methods=METHODS):
+    """One row per run: method, dx, particles, steps, wall, error, extra (extra_format None: as written)."""
     lines = [f"| method | dx [m] | particles | steps | wall [s] | {error_header} | {extra_header} |",
              "|---|---|---|---|---|---|---|"]
-    for m in METHODS:
+    for m in methods:
         for r in sorted(by[problem][m], key=lambda r: -r["dx"]):
+            extra = r["extra"].replace("_", " ") if extra_format is None else format(r["extra_value"], extra_format)
             lines.append(f"| {LABEL[m]} | {r['dx']:g} | {r['particles']} | {r['steps']} | {r['wall_seconds']:.3g} | "
-                         f"{r['error']:.3g} | {format(r['extra_value'], extra_format)} |")
+                         f"{r['error']:.3g} | {extra} |")
     return lines
 
 
@@ -133,8 +137,21 @@ if by["disks"]:
     md += run_table("disks", "momentum change / p_disk", "kinetic E(3 s) / E(0)", ".4g")
     md.append("")
 
+# ---- hydrostatic column ----------------------------------------------------------------------
+if by["column"]:
+    md += ["## 4. Hydrostatic column",
+           "",
+           "Water 0.3 m deep in a 0.2 m wide slip tank, 1 s from a hydrostatic start (J = 1 - rho g depth / K",
+           "for the weakly compressible fluid), against p = rho g depth. Error: RMS of (p - rho g depth) /",
+           "(rho g H) below 3 dx of depth, over layers 2 dx thick for the particle pressures kappa (1 - J) and",
+           "over the solved cell pressures for the projection fluid; the particles' own scatter about the",
+           "profile is listed beside it.",
+           ""]
+    md += run_table("column", "profile error", "extra", None, FLUIDS)
+    md.append("")
+
 md += ["## Not yet in this report", "",
-       "Problems 2 (wave speed), 4 (hydrostatic column), 5 (dam break against Martin & Moyce), 7 (Taylor-Green),",
+       "Problems 2 (wave speed), 5 (dam break against Martin & Moyce), 7 (Taylor-Green),",
        "8 (standing wave), the dam-break speed/accuracy chart and the stability map are checked by the test",
        "suite (`tests/step/test_projection.cpp`, `tests/step/test_simulation.cpp`,",
        "`tests/step/test_failure_modes.cpp`) but not yet run as studies here.", ""]

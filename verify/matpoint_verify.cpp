@@ -12,6 +12,11 @@
 //          periods / (2 v0 / pi); extra: period error.
 //   disk   rigidly rotating elastic disk (2 rad/s, no gravity): angular momentum after 1 s / start
 //          [Jiang et al. 2015, fig. 4]. error: |L/L0 - 1|; extra: kinetic energy ratio.
+//   column hydrostatic water column, 0.3 m deep in a 0.2 m wide slip tank, 1 s from a hydrostatic
+//          start: volumetric_fluid (pressure kappa (1 - J) on the particles) at two bulk moduli and
+//          the projection fluid (the solved cell pressures). error: RMS over the fluid deeper than
+//          3 dx of (p - rho g depth) / (rho g H), on layers 2 dx thick for the particle pressures;
+//          extra: the particles' own RMS scatter (volumetric), max |v| [m/s] (projection).
 //   disks  two elastic disks colliding [Sulsky, Chen & Schreyer 1994]: error: total momentum change
 //          / |p| of one disk; extra: kinetic + elastic energy at t = 3 s / start.
 #include <chrono>
@@ -26,6 +31,7 @@
 
 #include "../tests/helpers.h"
 #include "matpoint/core/errors.h"
+#include "matpoint/grid/mac_grid.h"
 
 using namespace matpoint;
 
@@ -165,11 +171,80 @@ void disks(bool quick) {
         }
 }
 
+// ---- hydrostatic column -----------------------------------------------------------------------
+void column(bool quick) {
+    const double H = 0.3, rho = 1000, g = 9.81;
+    const std::vector<double> dxs = quick ? std::vector<double>{0.02, 0.01} : std::vector<double>{0.02, 0.01, 0.005};
+    struct Fluid {
+        const char* name;
+        double K;  // 0: projection
+    };
+    for (const Fluid f : {Fluid{"wc_K2e5", 2e5}, Fluid{"wc_K2e6", 2e6}, Fluid{"projection", 0}})
+        for (double dx : dxs) {
+            SolverSettings s;
+            if (f.K == 0) s.dt_max = 5e-3, s.cfl = 1;
+            Simulation<double, 2> sim = test::box_simulation<2>(dx, Vec<double, 2>(0, -g), s, BoundaryMode::slip,
+                                                                Vec<double, 2>::Zero(), Vec<double, 2>(0.2, 0.5));
+            const std::string model = f.K > 0 ? R"({"model": "volumetric_fluid", "density": 1000, "bulk_modulus": )" +
+                                                    std::to_string(f.K) + "}"
+                                              : R"({"model": "incompressible_fluid", "density": 1000})";
+            const int mat = sim.add_material(test::material_from<2>(model));
+            test::add_body<2>(sim, "water", mat, test::box<2>(Vec<double, 2>::Zero(), Vec<double, 2>(0.2, H)), 4,
+                              Vec<double, 2>::Zero());
+            auto& p = sim.particles();
+            if (f.K > 0)
+                for (std::size_t i = 0; i < p.size(); ++i) p.J[i] = 1 - rho * g * (H - p.x[i][1]) / f.K;
+            const auto t0 = std::chrono::steady_clock::now();
+            sim.advance_to(1.0);
+            const double wall = seconds_since(t0);
+            double e2 = 0, vmax = 0;
+            int n = 0;
+            for (const auto& v : p.v) vmax = std::max(vmax, v.norm());
+            std::string extra = "max_speed=" + std::to_string(vmax);
+            if (f.K > 0) {
+                // Depth below the compressed column's surface, H - rho g H^2 / 2K; the profile is
+                // judged on layers 2 dx thick (particle pressures of a weakly compressible fluid
+                // scatter about it: that scatter is reported as the noise).
+                const double top = H - rho * g * H * H / (2 * f.K);
+                std::vector<double> p_sum(200, 0), d_sum(200, 0);
+                std::vector<int> count(200, 0);
+                double noise2 = 0;
+                int m = 0;
+                for (std::size_t i = 0; i < p.size(); ++i) {
+                    const double depth = top - p.x[i][1];
+                    if (depth < 3 * dx) continue;
+                    const double pressure = f.K * (1 - p.J[i]);
+                    const std::size_t b = std::min<std::size_t>(199, std::size_t(depth / (2 * dx)));
+                    p_sum[b] += pressure, d_sum[b] += depth, ++count[b];
+                    const double e = (pressure - rho * g * depth) / (rho * g * H);
+                    noise2 += e * e, ++m;
+                }
+                for (std::size_t b = 0; b < count.size(); ++b) {
+                    if (count[b] == 0) continue;
+                    const double e = (p_sum[b] - rho * g * d_sum[b]) / count[b] / (rho * g * H);
+                    e2 += e * e, ++n;
+                }
+                extra = "particle_rms=" + std::to_string(std::sqrt(noise2 / std::max(m, 1)));
+            } else {
+                const MacGrid<double, 2>& mac = sim.mac();
+                for (std::size_t i = 0; i < mac.size(); ++i) {
+                    if (mac.label[i] != CellLabel::fluid) continue;
+                    const double depth = H - mac.cell_centre(mac.coords(i))[1];
+                    if (depth < 3 * dx) continue;
+                    const double e = (double(mac.pressure[i]) - rho * g * depth) / (rho * g * H);
+                    e2 += e * e, ++n;
+                }
+            }
+            row("column", f.name, dx, p.size(), sim.step_index(), wall, std::sqrt(e2 / std::max(n, 1)), "rms_pressure_rel",
+                extra);
+        }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
     if (argc < 2) {
-        std::fprintf(stderr, "usage: matpoint_verify bar|disk|disks|all [--quick]\n");
+        std::fprintf(stderr, "usage: matpoint_verify bar|disk|disks|column|all [--quick]\n");
         return 2;
     }
     const std::string what = argv[1];
@@ -178,6 +253,7 @@ int main(int argc, char** argv) {
         if (what == "bar" || what == "all") bar(quick);
         if (what == "disk" || what == "all") disk(quick);
         if (what == "disks" || what == "all") disks(quick);
+        if (what == "column" || what == "all") column(quick);
     } catch (const std::exception& e) {
         std::fprintf(stderr, "matpoint_verify: %s\n", e.what());
         return 1;
