@@ -225,7 +225,7 @@ int run_loaded(LoadedScene<dim, T>& scene, const RunOptions& o, const fs::path& 
             } catch (const SimulationError& e) {
                 if (!o.retry || attempt == max_retries) {
                     std::fprintf(stderr, "%smatpoint: simulation failed: %s (frames 0..%d in %s are intact)\n",
-                                 o.quiet || progress.tty == false ? "" : "\n", e.what(), f - 1, out.string().c_str());
+                                 !o.quiet && progress.tty ? "\n" : "", e.what(), f - 1, out.string().c_str());
                     return 3;
                 }
                 sim.restore(*start);
@@ -262,6 +262,12 @@ int run_loaded(LoadedScene<dim, T>& scene, const RunOptions& o, const fs::path& 
                 "%ld steps in %.2f s, %.3g particle-steps/s\n",
                 frames + 1, sim.particles().size(), out.string().c_str(), total_steps, total_wall, rate);
     return 0;
+}
+
+/// --threads N: oneTBB's parallelism for the caller's scope (none: all cores).
+std::unique_ptr<tbb::global_control> thread_limit(int threads) {
+    if (threads <= 0) return nullptr;
+    return std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
 }
 
 int parse_run_options(const std::vector<std::string>& args, std::size_t first, RunOptions& o) {
@@ -321,9 +327,7 @@ int parse_run_options(const std::vector<std::string>& args, std::size_t first, R
 }  // namespace
 
 int run_scene(const RunOptions& o) {
-    std::unique_ptr<tbb::global_control> threads;
-    if (o.threads > 0)
-        threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, o.threads);
+    const auto threads = thread_limit(o.threads);
     AnyScene scene = load_scene(o.scene, o.overrides);
     return std::visit(
         [&](auto& s) {
@@ -359,9 +363,7 @@ int resume_run(const std::string& dir, const RunOptions& cli) {
         std::printf("matpoint: %s: the run is complete; nothing to resume\n", dir.c_str());
         return 0;
     }
-    std::unique_ptr<tbb::global_control> threads;
-    if (o.threads > 0)
-        threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, o.threads);
+    const auto threads = thread_limit(o.threads);
     // The resolved scene holds every default, material and absolute mesh path of the first run.
     AnyScene scene = load_scene((out / "scene.resolved.json").string());
     return std::visit(
@@ -430,9 +432,7 @@ int validate_scene(const RunOptions& o) {
 }
 
 int bench_scene(const RunOptions& o) {
-    std::unique_ptr<tbb::global_control> threads;
-    if (o.threads > 0)
-        threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, o.threads);
+    const auto threads = thread_limit(o.threads);
     AnyScene scene = load_scene(o.scene, o.overrides);
     std::visit(
         [&](auto& s) {

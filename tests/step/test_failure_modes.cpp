@@ -71,8 +71,13 @@ TEST_CASE("failure modes: the linear kernel's cell-crossing noise against the qu
     const auto [quadratic, quadratic_failed] = drop(KernelType::quadratic);
     INFO("grid-scale RMS of J after the impact: linear " << linear << ", quadratic " << quadratic
                                                          << (linear_failed.empty() ? "" : "; linear failed: " + linear_failed));
+    // Measured: the linear kernel's J oscillation grows until a particle inverts at the impact
+    // (step 274, t = 0.189 s, J = -0.14), while the quadratic B-spline's J field stays smooth
+    // (grid-scale RMS of J 0.008; the linear one 0.10 when it stops).
     CHECK(quadratic_failed.empty());
-    CHECK((!linear_failed.empty() || linear > 3 * quadratic));
+    CHECK(quadratic < 0.02);
+    CHECK(linear_failed.find("(body \"block\", neo_hookean): J = ") != std::string::npos);
+    CHECK(linear > 3 * quadratic);  // at the step it stopped
 }
 
 TEST_CASE("failure modes: FLIP 1.0 keeps energy but grows velocity noise, PIC dissipates, APIC does neither "

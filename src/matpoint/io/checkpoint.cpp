@@ -112,25 +112,9 @@ void read_checkpoint(const std::string& dir, int& frame, SimulationState<T, dim>
     s.energy.slack = energy[4];
 
     ParticleSet<T, dim>& p = s.particles;
-    std::size_t n = 0;
-    {
-        H5Handle ds(H5Dopen2(file, "m", H5P_DEFAULT), H5Dclose);
-        if (ds < 0) throw IoError(where + ": no dataset m");
-        H5Handle space(H5Dget_space(ds), H5Sclose);
-        const hssize_t count = H5Sget_simple_extent_npoints(space);
-        if (count < 0) throw IoError(where + ": bad dataset m");
-        n = std::size_t(count);
-    }
-    std::size_t nF = 0;
-    {
-        H5Handle ds(H5Dopen2(file, "F", H5P_DEFAULT), H5Dclose);
-        if (ds < 0) throw IoError(where + ": no dataset F");
-        H5Handle space(H5Dget_space(ds), H5Sclose);
-        const hssize_t count = H5Sget_simple_extent_npoints(space);
-        if (count < 0 || (count != 0 && std::size_t(count) != n * dim * dim))
-            throw IoError(where + ": dataset F has the wrong size");
-        nF = count ? n : 0;
-    }
+    const std::size_t n = dataset_size(file, "m", where), F_values = dataset_size(file, "F", where);
+    if (F_values != 0 && F_values != n * dim * dim) throw IoError(where + ": dataset F has the wrong size");
+    const std::size_t nF = F_values ? n : 0;
     p.x.resize(n), p.v.resize(n), p.m.resize(n), p.F.resize(nF), p.J.resize(n), p.C.resize(n);
     p.material.resize(n), p.body.resize(n), p.id.resize(n);
     read_dataset_into(file, "x", native<T>(), p.x.data(), n * dim, where);

@@ -53,16 +53,14 @@ inline void write_dataset(hid_t group, const char* name, hid_t type, const void*
     if (rows > 0) check(H5Dwrite(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), where + ": cannot write " + name);
 }
 
-template <class V>
-std::vector<V> read_dataset(hid_t group, const char* name, hid_t type, std::size_t count, const std::string& where) {
+/// Number of values in a dataset.
+inline std::size_t dataset_size(hid_t group, const char* name, const std::string& where) {
     H5Handle ds(H5Dopen2(group, name, H5P_DEFAULT), H5Dclose);
     if (ds < 0) throw IoError(where + ": no dataset " + name);
     H5Handle space(H5Dget_space(ds), H5Sclose);
     const hssize_t n = H5Sget_simple_extent_npoints(space);
-    if (n < 0 || std::size_t(n) != count) throw IoError(where + ": dataset " + std::string(name) + " has wrong size");
-    std::vector<V> out(count);
-    if (count) check(H5Dread(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()), where + ": cannot read " + name);
-    return out;
+    if (n < 0) throw IoError(where + ": dataset " + std::string(name) + " is unreadable");
+    return std::size_t(n);
 }
 
 /// Reads a dataset of exactly `count` elements of `type` into data.
@@ -76,6 +74,13 @@ inline void read_dataset_into(hid_t group, const char* name, hid_t type, void* d
         throw IoError(where + ": dataset " + std::string(name) + " holds " + std::to_string(n) + " values, expected " +
                       std::to_string(count));
     if (count) check(H5Dread(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), where + ": cannot read " + name);
+}
+
+template <class V>
+std::vector<V> read_dataset(hid_t group, const char* name, hid_t type, std::size_t count, const std::string& where) {
+    std::vector<V> out(count);
+    read_dataset_into(group, name, type, out.data(), count, where);
+    return out;
 }
 
 template <class V>

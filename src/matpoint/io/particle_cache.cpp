@@ -75,11 +75,8 @@ ParticleCacheWriter::ParticleCacheWriter(const std::string& dir, int dim, int ke
     for (int k = 0; k < keep; ++k) {
         H5Handle g(H5Gopen2(file, frame_name(k).c_str(), H5P_DEFAULT), H5Gclose);
         const std::string where = m_path + ": frame " + std::to_string(k);
-        const double time = read_scalar_attribute<double>(g, "time", H5T_NATIVE_DOUBLE, where);
-        H5Handle ds(H5Dopen2(g, "mass", H5P_DEFAULT), H5Dclose);
-        if (ds < 0) throw IoError(where + ": no dataset mass");
-        H5Handle space(H5Dget_space(ds), H5Sclose);
-        m_frames.push_back({k, time, std::size_t(H5Sget_simple_extent_npoints(space))});
+        m_frames.push_back({k, read_scalar_attribute<double>(g, "time", H5T_NATIVE_DOUBLE, where),
+                            dataset_size(g, "mass", where)});
     }
     write_xdmf();
 }
@@ -203,24 +200,11 @@ FrameData read_frame(const std::string& h5_path, int index) {
     if (file < 0) throw IoError(h5_path + ": cannot open");
     const std::string where = h5_path + ": frame " + std::to_string(index);
     FrameData f;
-    {
-        H5Handle a(H5Aopen(file, "dim", H5P_DEFAULT), H5Aclose);
-        if (a < 0) throw IoError(h5_path + ": no dim attribute");
-        check(H5Aread(a, H5T_NATIVE_INT, &f.dim), where);
-    }
+    f.dim = read_scalar_attribute<int>(file, "dim", H5T_NATIVE_INT, h5_path);
     H5Handle g(H5Gopen2(file, frame_name(index).c_str(), H5P_DEFAULT), H5Gclose);
     if (g < 0) throw IoError(where + ": no such frame");
-    {
-        H5Handle a(H5Aopen(g, "time", H5P_DEFAULT), H5Aclose);
-        if (a < 0) throw IoError(where + ": no time attribute");
-        check(H5Aread(a, H5T_NATIVE_DOUBLE, &f.time), where);
-    }
-    {
-        H5Handle ds(H5Dopen2(g, "mass", H5P_DEFAULT), H5Dclose);
-        if (ds < 0) throw IoError(where + ": no dataset mass");
-        H5Handle space(H5Dget_space(ds), H5Sclose);
-        f.n = std::size_t(H5Sget_simple_extent_npoints(space));
-    }
+    f.time = read_scalar_attribute<double>(g, "time", H5T_NATIVE_DOUBLE, where);
+    f.n = dataset_size(g, "mass", where);
     f.position = read_dataset<double>(g, "position", H5T_NATIVE_DOUBLE, f.n * std::size_t(f.dim), where);
     f.velocity = read_dataset<double>(g, "velocity", H5T_NATIVE_DOUBLE, f.n * std::size_t(f.dim), where);
     f.mass = read_dataset<double>(g, "mass", H5T_NATIVE_DOUBLE, f.n, where);
