@@ -18,6 +18,14 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(CGAL REQUIRED)
 find_package(assimp REQUIRED)
+find_package(PNG REQUIRED)
+# Debian's libopenvdb-dev ships its find module (and those of its dependencies) in cmake/OpenVDB.
+find_path(MATPOINT_OPENVDB_MODULES FindOpenVDB.cmake
+          PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE} /usr/lib /usr/local/lib PATH_SUFFIXES cmake/OpenVDB)
+if(MATPOINT_OPENVDB_MODULES)
+  list(APPEND CMAKE_MODULE_PATH ${MATPOINT_OPENVDB_MODULES})
+endif()
+find_package(OpenVDB REQUIRED)
 
 # ---- warnings and build flavour as INTERFACE targets -------------------------------------------
 add_library(matpoint_warnings INTERFACE)
@@ -82,6 +90,7 @@ target_link_libraries(matpoint_core
 
 # ---- io: HDF5 particle cache, XDMF sidecar, stats ------------------------------------------------
 add_library(matpoint_io STATIC
+  src/matpoint/io/cache_scene.cpp
   src/matpoint/io/checkpoint.cpp
   src/matpoint/io/particle_cache.cpp
   src/matpoint/io/stats_writer.cpp)
@@ -90,6 +99,23 @@ target_include_directories(matpoint_io PUBLIC ${HDF5_INCLUDE_DIRS})
 target_link_libraries(matpoint_io
   PUBLIC matpoint::core ${HDF5_C_LIBRARIES}
   PRIVATE matpoint::warnings)
+
+# ---- output: pictures (software renderer, libpng) and exports (PLY, VTK, OpenVDB, OBJ) -----------
+add_library(matpoint_render STATIC
+  src/matpoint/render/png_io.cpp
+  src/matpoint/render/splat_renderer.cpp)
+add_library(matpoint::render ALIAS matpoint_render)
+target_link_libraries(matpoint_render
+  PUBLIC matpoint::io
+  PRIVATE PNG::PNG matpoint::warnings)
+
+add_library(matpoint_export STATIC
+  src/matpoint/export/point_exports.cpp
+  src/matpoint/export/surface_export.cpp)
+add_library(matpoint::export ALIAS matpoint_export)
+target_link_libraries(matpoint_export
+  PUBLIC matpoint::io
+  PRIVATE OpenVDB::openvdb matpoint::warnings)
 
 # ---- scene: JSON scenes and materials -> Simulation ---------------------------------------------
 add_library(matpoint_scene STATIC
@@ -103,9 +129,10 @@ target_link_libraries(matpoint_scene
 
 # ---- the command line ----------------------------------------------------------------------------
 add_library(matpoint_app STATIC
+  src/app/output_commands.cpp
   src/app/run_command.cpp)
 target_link_libraries(matpoint_app
-  PUBLIC matpoint::scene matpoint::io
+  PUBLIC matpoint::scene matpoint::io matpoint::render matpoint::export
   PRIVATE matpoint::warnings)
 add_executable(matpoint src/app/main.cpp)
 target_link_libraries(matpoint PRIVATE matpoint_app matpoint::warnings)

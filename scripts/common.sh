@@ -5,7 +5,7 @@ BUILD_DIR="${MATPOINT_BUILD_DIR:-$ROOT/build}"
 
 # Debian 12 packages the build and the tests need.
 PACKAGES=(cmake g++ make pkg-config libeigen3-dev libtbb-dev libcgal-dev libassimp-dev libhdf5-dev
-          catch2 nlohmann-json3-dev)
+          catch2 nlohmann-json3-dev libpng-dev libopenvdb-dev libboost-iostreams-dev)
 
 install_missing_packages() {
   local missing=()

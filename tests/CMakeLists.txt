@@ -14,7 +14,10 @@ add_executable(matpoint_tests
   geometry/test_mesh.cpp
   colliders/test_collider.cpp
   io/test_particle_cache.cpp
-  app/test_run_command.cpp)
+  render/test_splat_renderer.cpp
+  export/test_exports.cpp
+  app/test_run_command.cpp
+  app/test_output_commands.cpp)
 target_link_libraries(matpoint_tests PRIVATE matpoint_app matpoint::warnings Catch2::Catch2)
 target_compile_definitions(matpoint_tests PRIVATE
   MATPOINT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

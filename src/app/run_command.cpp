@@ -74,6 +74,10 @@ constexpr const char* usage =
     "  info CACHE.h5                     frames, particles, attributes, time span of a cache\n"
     "  materials                         the material library: model, density, wave speed, stable dt\n"
     "  mesh icosphere|torus|capsule|box OUT.obj   write a generated mesh\n"
+    "  render DIR --out FOLDER [--frames A:B] [--color-by material|body|speed|J] [--camera ...] [--size WxH]\n"
+    "      [--video FILE.mp4]          PNG pictures of a run's cache\n"
+    "  export DIR --format ply|vtk|vdb|obj --out FOLDER [--frames A:B]   point clouds, ParaView series,\n"
+    "      fluid level sets and surface meshes\n"
     "  version\n"
     "exit codes: 0 done, 1 internal error, 2 bad input, 3 simulation failed, 4 output not writable\n";
 
@@ -177,6 +181,8 @@ int run_loaded(LoadedScene<dim, T>& scene, const RunOptions& o, const fs::path& 
     Simulation<T, dim>& sim = *scene.sim;
     std::vector<std::string> material_names;
     for (const auto& m : sim.materials()) material_names.push_back(m.name);
+    std::vector<std::string> body_names;
+    for (const auto& b : sim.bodies()) body_names.push_back(b.name);
 
     std::unique_ptr<ParticleCacheWriter> cache;
     std::unique_ptr<StatsWriter> stats;
@@ -194,7 +200,7 @@ int run_loaded(LoadedScene<dim, T>& scene, const RunOptions& o, const fs::path& 
             if (!r) throw IoError((out / "scene.resolved.json").string() + ": cannot write");
         }
         cache = std::make_unique<ParticleCacheWriter>(out.string(), dim, double(sim.dx()), scene.info.resolved.dump(),
-                                                      material_names);
+                                                      material_names, body_names);
         stats = std::make_unique<StatsWriter>((out / "stats.csv").string(), dim);
         cache->write_frame(0, make_frame_data(sim.particles(), 0.0));
         stats->write_row(0, stats_values(sim, StepSummary{}, 0.0));
@@ -264,12 +270,6 @@ int run_loaded(LoadedScene<dim, T>& scene, const RunOptions& o, const fs::path& 
     return 0;
 }
 
-/// --threads N: oneTBB's parallelism for the caller's scope (none: all cores).
-std::unique_ptr<tbb::global_control> thread_limit(int threads) {
-    if (threads <= 0) return nullptr;
-    return std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
-}
-
 int parse_run_options(const std::vector<std::string>& args, std::size_t first, RunOptions& o) {
     for (std::size_t i = first; i < args.size(); ++i) {
         const std::string& a = args[i];
@@ -325,6 +325,11 @@ int parse_run_options(const std::vector<std::string>& args, std::size_t first, R
 }
 
 }  // namespace
+
+std::shared_ptr<void> thread_limit(int threads) {
+    if (threads <= 0) return nullptr;
+    return std::make_shared<tbb::global_control>(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+}
 
 int run_scene(const RunOptions& o) {
     const auto threads = thread_limit(o.threads);
@@ -582,7 +587,16 @@ int main_with_args(const std::vector<std::string>& args) {
             if (args.size() != 3) throw InputError("mesh: expected KIND OUT.obj");
             return write_mesh(args[1], args[2]);
         }
-        throw InputError("unknown command \"" + args[0] + "\" (known: run, resume, validate, bench, info, materials, mesh, help, version)");
+        if (args[0] == "render") {
+            if (help) return show(render_help);
+            return render_command({args.begin() + 1, args.end()});
+        }
+        if (args[0] == "export") {
+            if (help) return show(export_help);
+            return export_command({args.begin() + 1, args.end()});
+        }
+        throw InputError("unknown command \"" + args[0] +
+                         "\" (known: run, resume, validate, bench, info, materials, mesh, render, export, help, version)");
     } catch (const InputError& e) {
         std::fprintf(stderr, "matpoint: error: %s\n", e.what());
         return 2;

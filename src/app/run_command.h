@@ -1,6 +1,7 @@
 #pragma once
 /// The `matpoint` subcommands. Each returns the process exit code:
 /// 0 done, 2 bad input, 3 the simulation failed, 4 output could not be written.
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -19,6 +20,9 @@ struct RunOptions {
     int steps = 100;  ///< bench
 };
 
+/// --threads N: limits oneTBB's parallelism while the returned handle lives (N <= 0: all cores).
+std::shared_ptr<void> thread_limit(int threads);
+
 int run_scene(const RunOptions& o);
 /// `matpoint resume DIR`: continues the run in DIR from its checkpoint (or from the start).
 int resume_run(const std::string& dir, const RunOptions& o);
@@ -27,6 +31,11 @@ int cache_info(const std::string& path);
 int bench_scene(const RunOptions& o);
 int list_materials();
 int write_mesh(const std::string& kind, const std::string& path);
+/// `matpoint render DIR ...` and `matpoint export DIR ...` (output_commands.cpp); args after the command.
+int render_command(const std::vector<std::string>& args);
+int export_command(const std::vector<std::string>& args);
+extern const char* const render_help;
+extern const char* const export_help;
 /// Parses argv (after the program name) and runs the subcommand.
 int main_with_args(const std::vector<std::string>& args);
 

@@ -18,33 +18,13 @@
 
 #include "matpoint/io/particle_cache.h"
 #include "matpoint/io/stats_writer.h"
+#include "app_helpers.h"
 
 using namespace matpoint;
+using namespace matpoint::test;
 namespace fs = std::filesystem;
 
 namespace {
-
-int run_matpoint(const std::string& args, std::string* err = nullptr) {
-    // One log per call and process: ctest runs the cases in parallel.
-    static int calls = 0;
-    const fs::path log = fs::temp_directory_path() /
-                         ("matpoint_test_stderr_" + std::to_string(getpid()) + "_" + std::to_string(++calls) + ".txt");
-    const std::string cmd = std::string(MATPOINT_BINARY) + " " + args + " 2> " + log.string() + " > /dev/null";
-    const int status = std::system(cmd.c_str());
-    if (err) {
-        std::ifstream in(log);
-        std::stringstream s;
-        s << in.rdbuf();
-        *err = s.str();
-    }
-    return WEXITSTATUS(status);
-}
-
-fs::path write_scene(const std::string& name, const std::string& text) {
-    const fs::path p = fs::temp_directory_path() / name;
-    std::ofstream(p) << text;
-    return p;
-}
 
 /// Starts matpoint with args in a child process, stderr to err_log (empty: /dev/null).
 pid_t spawn_matpoint(const std::vector<std::string>& args, const fs::path& err_log = {}) {
@@ -75,13 +55,6 @@ int wait_exit(pid_t pid) {
     int status = 0;
     waitpid(pid, &status, 0);
     return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
-
-std::string read_text(const fs::path& p) {
-    std::ifstream in(p);
-    std::stringstream s;
-    s << in.rdbuf();
-    return s.str();
 }
 
 const char* small_scene = R"({

@@ -15,7 +15,7 @@ TEST_CASE("particle cache: frames read back bit for bit in id order", "[io][3d]"
     for (int i = 0; i < 5; ++i)
         p.push_back(Vec<double, 3>(i, 2 * i, 0.1 * i), Vec<double, 3>(-i, 0, 1), 0.5 + i, 1.0 - 0.01 * i, i % 2, 0);
     p.permute({4, 2, 0, 1, 3});  // storage order differs from id order
-    ParticleCacheWriter w(dir.string(), 3, 0.01, R"({"dim": 3})", {"water", "jelly"});
+    ParticleCacheWriter w(dir.string(), 3, 0.01, R"({"dim": 3})", {"water", "jelly"}, {"pool", "cube"});
     w.write_frame(0, make_frame_data(p, 0.0));
     w.write_frame(1, make_frame_data(p, 1.0 / 30));
     REQUIRE(frame_count(w.path()) == 2);
@@ -29,6 +29,7 @@ TEST_CASE("particle cache: frames read back bit for bit in id order", "[io][3d]"
         CHECK(f.mass[k] == 0.5 + k);
         CHECK(f.J[k] == 1.0 - 0.01 * k);
         CHECK(f.material[k] == k % 2);
+        CHECK(f.body[k] == 0);
     }
     CHECK(std::filesystem::exists(dir / "particles.xdmf"));
     CHECK_THROWS_AS(read_frame(w.path(), 2), IoError);

@@ -1,4 +1,5 @@
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <numbers>
@@ -97,13 +98,20 @@ TriangleMesh make_box_mesh(const Vec<double, 3>& lo, const Vec<double, 3>& hi) {
 }
 
 void write_obj(const TriangleMesh& mesh, const std::string& path, const std::string& comment) {
-    std::ofstream out(path);
-    if (!out) throw MeshError(path + ": cannot write");
-    out << "# " << comment << "\n";
-    out.precision(9);
-    for (const auto& v : mesh.vertices) out << "v " << v[0] << " " << v[1] << " " << v[2] << "\n";
-    for (const auto& f : mesh.faces) out << "f " << f[0] + 1 << " " << f[1] + 1 << " " << f[2] + 1 << "\n";
-    if (!out) throw MeshError(path + ": cannot write (disk full?)");
+    const std::string tmp = path + ".tmp";  // written beside, then renamed: never half-written
+    {
+        std::ofstream out(tmp);
+        if (!out) throw MeshError(path + ": cannot write");
+        out << "# " << comment << "\n";
+        out.precision(9);
+        for (const auto& v : mesh.vertices) out << "v " << v[0] << " " << v[1] << " " << v[2] << "\n";
+        for (const auto& f : mesh.faces) out << "f " << f[0] + 1 << " " << f[1] + 1 << " " << f[2] + 1 << "\n";
+        out.flush();
+        if (!out) throw MeshError(path + ": cannot write (disk full?)");
+    }
+    std::error_code ec;
+    std::filesystem::rename(tmp, path, ec);
+    if (ec) throw MeshError(path + ": cannot replace: " + ec.message());
 }
 
 }  // namespace matpoint

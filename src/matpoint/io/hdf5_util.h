@@ -104,4 +104,38 @@ inline std::string read_string_attribute(hid_t obj, const char* name, const std:
     return value;
 }
 
+/// A 1D attribute of variable-length strings (names).
+inline void write_string_array_attribute(hid_t obj, const char* name, const std::vector<std::string>& values,
+                                         const std::string& where) {
+    H5Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
+    check(H5Tset_size(type, H5T_VARIABLE), where);
+    const hsize_t n = values.size();
+    H5Handle space(H5Screate_simple(1, &n, nullptr), H5Sclose);
+    H5Handle attr(H5Acreate2(obj, name, type, space, H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
+    if (attr < 0) throw IoError(where + ": cannot create attribute " + name);
+    std::vector<const char*> ptrs;
+    for (const auto& v : values) ptrs.push_back(v.c_str());
+    check(H5Awrite(attr, type, ptrs.data()), where + ": cannot write attribute " + name);
+}
+
+/// Reads an attribute written by write_string_array_attribute; empty when it is absent.
+inline std::vector<std::string> read_string_array_attribute(hid_t obj, const char* name, const std::string& where) {
+    std::vector<std::string> out;
+    if (H5Aexists(obj, name) <= 0) return out;
+    H5Handle attr(H5Aopen(obj, name, H5P_DEFAULT), H5Aclose);
+    if (attr < 0) throw IoError(where + ": cannot open attribute " + name);
+    H5Handle space(H5Aget_space(attr), H5Sclose);
+    const hssize_t n = H5Sget_simple_extent_npoints(space);
+    if (n < 0 || n > (1 << 24)) throw IoError(where + ": bad attribute " + name);
+    H5Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
+    check(H5Tset_size(type, H5T_VARIABLE), where);
+    std::vector<char*> ptrs(std::size_t(n), nullptr);
+    if (n > 0) {
+        check(H5Aread(attr, type, ptrs.data()), where + ": cannot read attribute " + name);
+        for (char* s : ptrs) out.emplace_back(s ? s : "");
+        H5Dvlen_reclaim(type, space, H5P_DEFAULT, ptrs.data());
+    }
+    return out;
+}
+
 }  // namespace matpoint::h5

@@ -29,7 +29,8 @@ std::string frame_name(int index) {
 }  // namespace
 
 ParticleCacheWriter::ParticleCacheWriter(const std::string& dir, int dim, double dx, const std::string& scene_json,
-                                         const std::vector<std::string>& material_names)
+                                         const std::vector<std::string>& material_names,
+                                         const std::vector<std::string>& body_names)
     : m_dir(dir), m_path((std::filesystem::path(dir) / "particles.h5").string()), m_dim(dim) {
     H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors become IoError, not stderr noise
     H5Handle file(H5Fcreate(m_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
@@ -38,17 +39,8 @@ ParticleCacheWriter::ParticleCacheWriter(const std::string& dir, int dim, double
     write_scalar_attribute(file, "dx", H5T_NATIVE_DOUBLE, dx, m_path);
     write_string_attribute(file, "format", "matpoint-particles-1", m_path);
     write_string_attribute(file, "scene", scene_json, m_path);
-    {
-        // Variable-length string array of material names.
-        H5Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
-        check(H5Tset_size(type, H5T_VARIABLE), m_path);
-        const hsize_t n = material_names.size();
-        H5Handle space(H5Screate_simple(1, &n, nullptr), H5Sclose);
-        H5Handle attr(H5Acreate2(file, "materials", type, space, H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
-        std::vector<const char*> names;
-        for (const auto& s : material_names) names.push_back(s.c_str());
-        check(H5Awrite(attr, type, names.data()), m_path + ": cannot write attribute materials");
-    }
+    write_string_array_attribute(file, "materials", material_names, m_path);
+    write_string_array_attribute(file, "bodies", body_names, m_path);
     H5Handle frames(H5Gcreate2(file, "frames", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
     if (frames < 0) throw IoError(m_path + ": cannot create /frames");
     check(H5Fflush(file, H5F_SCOPE_GLOBAL), m_path + ": cannot flush");
@@ -88,7 +80,7 @@ void ParticleCacheWriter::write_frame(int index, const FrameData& f) {
     // file-size limit (RLIMIT_FSIZE), with room for HDF5's metadata. (Another process filling
     // the disk between this check and the write is not covered.)
     {
-        const double per_particle = 2.0 * f.dim * 8 + 8 + 8 + 4 + 8;
+        const double per_particle = 2.0 * f.dim * 8 + 8 + 8 + 4 + 4 + 8;
         const double need = double(f.n) * per_particle + 64.0 * 1024;
         std::error_code space_ec, size_ec;
         const auto space = std::filesystem::space(m_dir, space_ec);
@@ -119,6 +111,7 @@ void ParticleCacheWriter::write_frame(int index, const FrameData& f) {
         write_dataset(g, "mass", H5T_NATIVE_DOUBLE, f.mass.data(), n, 0, where);
         write_dataset(g, "J", H5T_NATIVE_DOUBLE, f.J.data(), n, 0, where);
         write_dataset(g, "material", H5T_NATIVE_INT32, f.material.data(), n, 0, where);
+        write_dataset(g, "body", H5T_NATIVE_INT32, f.body.data(), n, 0, where);
         write_dataset(g, "id", H5T_NATIVE_INT64, f.id.data(), n, 0, where);
         check(H5Fflush(file, H5F_SCOPE_GLOBAL), where + ": cannot flush (disk full?)");
         check(H5Lmove(file, partial, file, frame_name(index).c_str(), H5P_DEFAULT, H5P_DEFAULT),
@@ -157,6 +150,7 @@ void ParticleCacheWriter::write_xdmf() const {
         attribute("mass", "Scalar", "Float", 8, false);
         attribute("J", "Scalar", "Float", 8, false);
         attribute("material", "Scalar", "Int", 4, false);
+        attribute("body", "Scalar", "Int", 4, false);
         attribute("id", "Scalar", "Int", 8, false);
         x << "   </Grid>\n";
     }
@@ -210,6 +204,9 @@ FrameData read_frame(const std::string& h5_path, int index) {
     f.mass = read_dataset<double>(g, "mass", H5T_NATIVE_DOUBLE, f.n, where);
     f.J = read_dataset<double>(g, "J", H5T_NATIVE_DOUBLE, f.n, where);
     f.material = read_dataset<std::int32_t>(g, "material", H5T_NATIVE_INT32, f.n, where);
+    // Caches written before the body dataset existed: one body per material.
+    f.body = H5Lexists(g, "body", H5P_DEFAULT) > 0 ? read_dataset<std::int32_t>(g, "body", H5T_NATIVE_INT32, f.n, where)
+                                                   : f.material;
     f.id = read_dataset<std::int64_t>(g, "id", H5T_NATIVE_INT64, f.n, where);
     return f;
 }
@@ -233,20 +230,9 @@ CacheInfo read_cache_info(const std::string& h5_path) {
         H5Handle a(H5Aopen(file, "dx", H5P_DEFAULT), H5Aclose);
         if (a >= 0) H5Aread(a, H5T_NATIVE_DOUBLE, &c.dx);
     }
-    {
-        H5Handle a(H5Aopen(file, "materials", H5P_DEFAULT), H5Aclose);
-        if (a >= 0) {
-            H5Handle space(H5Aget_space(a), H5Sclose);
-            const hssize_t n = H5Sget_simple_extent_npoints(space);
-            H5Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
-            H5Tset_size(type, H5T_VARIABLE);
-            std::vector<char*> names(std::size_t(std::max<hssize_t>(n, 0)));
-            if (n > 0 && H5Aread(a, type, names.data()) >= 0) {
-                for (char* s : names) c.materials.emplace_back(s ? s : "");
-                H5Dvlen_reclaim(type, space, H5P_DEFAULT, names.data());
-            }
-        }
-    }
+    c.materials = read_string_array_attribute(file, "materials", h5_path);
+    c.bodies = read_string_array_attribute(file, "bodies", h5_path);
+    c.scene = H5Aexists(file, "scene") > 0 ? read_string_attribute(file, "scene", h5_path) : std::string();
     H5Handle g(H5Gopen2(file, "/frames/000000", H5P_DEFAULT), H5Gclose);
     if (g >= 0) {
         H5G_info_t info;

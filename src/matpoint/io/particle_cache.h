@@ -2,10 +2,11 @@
 /// HDF5 particle cache (particles.h5) with an XDMF sidecar (particles.xdmf) for ParaView.
 ///
 /// Layout: root attributes `dim` (int), `dx` [m], `scene` (resolved scene, JSON text), `materials`
-/// (names, indexed by the `material` dataset), `format` = "matpoint-particles-1"; one group per
-/// frame, /frames/000000 (initial state), /frames/000001, ..., each with attribute `time` [s] and
-/// datasets position (N x dim) [m], velocity (N x dim) [m/s], mass (N) [kg], J (N), material
-/// (N, int32), id (N, int64). Rows are in id order, so row k is the same particle in every frame.
+/// (names, indexed by the `material` dataset), `bodies` (names, indexed by `body`), `format` =
+/// "matpoint-particles-1"; one group per frame, /frames/000000 (initial state), /frames/000001, ...,
+/// each with attribute `time` [s] and datasets position (N x dim) [m], velocity (N x dim) [m/s],
+/// mass (N) [kg], J (N), material (N, int32), body (N, int32; absent in caches written before
+/// it existed, read as material), id (N, int64). Rows are in id order, so row k is the same particle in every frame.
 ///
 /// The file is opened, appended and closed for every frame: a frame is either complete on disk or
 /// absent, and every completed frame survives a later crash.
@@ -23,7 +24,7 @@ struct FrameData {
     std::size_t n = 0;
     double time = 0;
     std::vector<double> position, velocity, mass, J;
-    std::vector<std::int32_t> material;
+    std::vector<std::int32_t> material, body;
     std::vector<std::int64_t> id;
 };
 
@@ -39,6 +40,7 @@ FrameData make_frame_data(const ParticleSet<T, dim>& p, double time) {
     f.mass.resize(f.n);
     f.J.resize(f.n);
     f.material.resize(f.n);
+    f.body.resize(f.n);
     f.id.resize(f.n);
     for (std::size_t i = 0; i < f.n; ++i) {
         const std::size_t k = std::size_t(p.id[i]);
@@ -49,6 +51,7 @@ FrameData make_frame_data(const ParticleSet<T, dim>& p, double time) {
         f.mass[k] = double(p.m[i]);
         f.J[k] = double(p.J[i]);
         f.material[k] = p.material[i];
+        f.body[k] = p.body[i];
         f.id[k] = p.id[i];
     }
     return f;
@@ -58,7 +61,7 @@ class ParticleCacheWriter {
 public:
     /// Creates dir/particles.h5 (replacing it) and writes the root attributes.
     ParticleCacheWriter(const std::string& dir, int dim, double dx, const std::string& scene_json,
-                        const std::vector<std::string>& material_names);
+                        const std::vector<std::string>& material_names, const std::vector<std::string>& body_names);
     /// Opens the existing dir/particles.h5 to continue a run (resume): frames 0..keep-1 stay,
     /// later ones (and a partial one) are removed. Throws IoError when it holds fewer than keep.
     ParticleCacheWriter(const std::string& dir, int dim, int keep);
@@ -85,7 +88,8 @@ struct CacheInfo {
     int dim = 0, frames = 0;
     std::size_t particles = 0;
     double dx = 0, t_first = 0, t_last = 0;
-    std::vector<std::string> materials;
+    std::vector<std::string> materials, bodies;
+    std::string scene;     ///< the resolved scene (JSON text), empty if absent
     std::string datasets;  ///< names of the datasets of the first frame, comma separated
 };
 CacheInfo read_cache_info(const std::string& h5_path);

@@ -1,0 +1,44 @@
+#pragma once
+// Running the matpoint executable from the tests (shared by the tests/app files).
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace matpoint::test {
+
+/// Runs `matpoint ARGS` through the shell; returns its exit code, stderr into *err.
+inline int run_matpoint(const std::string& args, std::string* err = nullptr) {
+    // One log per call and process: ctest runs the cases in parallel.
+    static int calls = 0;
+    const std::filesystem::path log = std::filesystem::temp_directory_path() /
+                                      ("matpoint_test_stderr_" + std::to_string(getpid()) + "_" + std::to_string(++calls) + ".txt");
+    const std::string cmd = std::string(MATPOINT_BINARY) + " " + args + " 2> " + log.string() + " > /dev/null";
+    const int status = std::system(cmd.c_str());
+    if (err) {
+        std::ifstream in(log);
+        std::stringstream s;
+        s << in.rdbuf();
+        *err = s.str();
+    }
+    return WEXITSTATUS(status);
+}
+
+inline std::filesystem::path write_scene(const std::string& name, const std::string& text) {
+    const std::filesystem::path p = std::filesystem::temp_directory_path() / name;
+    std::ofstream(p) << text;
+    return p;
+}
+
+inline std::string read_text(const std::filesystem::path& p) {
+    std::ifstream in(p);
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
+}
+
+}  // namespace matpoint::test
