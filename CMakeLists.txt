@@ -129,17 +129,21 @@ target_link_libraries(matpoint_scene
 
 # ---- the command line ----------------------------------------------------------------------------
 add_library(matpoint_app STATIC
+  src/app/advise.cpp
   src/app/output_commands.cpp
   src/app/run_command.cpp)
 target_link_libraries(matpoint_app
   PUBLIC matpoint::scene matpoint::io matpoint::render matpoint::export
   PRIVATE matpoint::warnings)
+target_compile_definitions(matpoint_app PRIVATE
+  MATPOINT_VERIFICATION_RESULTS="${CMAKE_CURRENT_SOURCE_DIR}/docs/verification/results.csv")
 add_executable(matpoint src/app/main.cpp)
 target_link_libraries(matpoint PRIVATE matpoint_app matpoint::warnings)
 
 # The verification studies' driver (scripts/verify runs it and draws the report).
 add_executable(matpoint_verify verify/matpoint_verify.cpp)
 target_link_libraries(matpoint_verify PRIVATE matpoint::scene matpoint::warnings)
+target_compile_definitions(matpoint_verify PRIVATE MATPOINT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # Memory bandwidth (bench/stream.cpp) for the roofline ratio of the benchmark figures.
 add_executable(matpoint_stream bench/stream.cpp)

@@ -17,17 +17,31 @@ rows = list(csv.DictReader(open(out / "results.csv")))
 for r in rows:
     for k in ("dx", "wall_seconds", "error"):
         r[k] = float(r[k])
-    r["particles"], r["steps"] = int(r["particles"]), int(r["steps"])
-    r["extra_value"] = float(r["extra"].split("=")[1]) if "=" in r["extra"] else float("nan")
+    r["particles"], r["steps"], r["active"] = int(r["particles"]), int(r["steps"]), int(r["active"])
+    # extra: "name=value" or "name=value;name=value"
+    r["extras"] = {k: float(v) for k, v in (kv.split("=") for kv in r["extra"].split(";") if "=" in kv)}
+    r["extra_value"] = next(iter(r["extras"].values()), float("nan"))
 
 by = defaultdict(lambda: defaultdict(list))
 for r in rows:
     by[r["problem"]][r["method"]].append(r)
 METHODS = ["pic", "flip0.95", "flip0.99", "apic"]
-LABEL = {"pic": "PIC", "flip0.95": "FLIP 0.95", "flip0.99": "FLIP 0.99", "apic": "APIC",
-         "wc_K2e5": "volumetric_fluid K = 0.2 MPa", "wc_K2e6": "volumetric_fluid K = 2 MPa",
-         "projection": "incompressible_fluid (projection)"}
+BASE_LABEL = {"pic": "PIC", "flip0.95": "FLIP 0.95", "flip0.99": "FLIP 0.99", "apic": "APIC",
+              "wc_K2e5": "volumetric_fluid K = 0.2 MPa", "wc_K2e6": "volumetric_fluid K = 2 MPa",
+              "wc_K2e7": "volumetric_fluid K = 20 MPa", "projection": "projection",
+              "bar": "free strip", "confined": "confined block"}
 FLUIDS = ["wc_K2e5", "wc_K2e6", "projection"]
+DAMBREAK = ["projection:pic", "projection:flip0.95", "projection:flip0.99", "projection:apic", "wc_K2e5:apic",
+            "wc_K2e6:apic", "wc_K2e7:apic", "wc_K2e6:pic", "wc_K2e6:flip0.95", "wc_K2e6:flip0.99"]
+
+
+class Labels(dict):
+    """ "projection:apic" -> "projection, APIC"; plain names as in BASE_LABEL."""
+    def __missing__(self, key):
+        return ", ".join(BASE_LABEL.get(part, part) for part in key.split(":"))
+
+
+LABEL = Labels()
 
 
 def slope(points):
@@ -41,14 +55,15 @@ def slope(points):
     return sum((p[0] - mx) * (p[1] - my) for p in pts) / sxx
 
 
-def speed_accuracy_chart(problem, title, ylabel, png):
-    fig, ax = plt.subplots(figsize=(6, 4.2))
-    for m in METHODS:
-        pts = sorted(by[problem][m], key=lambda r: r["wall_seconds"])
+def speed_accuracy_chart(problem, title, ylabel, png, methods=METHODS, annotate=("pic", "apic")):
+    fig, ax = plt.subplots(figsize=(6.4, 4.4) if len(methods) <= 4 else (7.5, 5.2))
+    for m in methods:
+        pts = sorted((r for r in by[problem][m] if r["error"] == r["error"]), key=lambda r: r["wall_seconds"])
         if not pts:
             continue
-        ax.loglog([r["wall_seconds"] for r in pts], [r["error"] for r in pts], "o-", label=LABEL[m])
-        if m in ("pic", "apic"):  # the outer curves carry the resolutions (the FLIPs lie between)
+        style = "o-" if not m.startswith("wc_") else "s--"
+        ax.loglog([r["wall_seconds"] for r in pts], [r["error"] for r in pts], style, label=LABEL[m])
+        if m in annotate:  # the outer curves carry the resolutions
             for r in pts:
                 ax.annotate(f"dx={r['dx']:g}", (r["wall_seconds"], r["error"]), fontsize=7, alpha=0.7,
                             xytext=(4, -10 if m == "apic" else 4), textcoords="offset points")
@@ -56,7 +71,7 @@ def speed_accuracy_chart(problem, title, ylabel, png):
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize=7 if len(methods) > 4 else 9)
     fig.tight_layout()
     fig.savefig(out / png, dpi=110)
     plt.close(fig)
@@ -64,21 +79,31 @@ def speed_accuracy_chart(problem, title, ylabel, png):
 
 def run_table(problem, error_header, extra_header, extra_format, methods=METHODS):
     """One row per run: method, dx, particles, steps, wall, error, extra (extra_format None: as written)."""
-    lines = [f"| method | dx [m] | particles | steps | wall [s] | {error_header} | {extra_header} |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [f"| method | dx [m] | particles | active blocks / cells | steps | wall [s] | {error_header} | {extra_header} |",
+             "|---|---|---|---|---|---|---|---|"]
     for m in methods:
         for r in sorted(by[problem][m], key=lambda r: -r["dx"]):
-            extra = r["extra"].replace("_", " ") if extra_format is None else format(r["extra_value"], extra_format)
-            lines.append(f"| {LABEL[m]} | {r['dx']:g} | {r['particles']} | {r['steps']} | {r['wall_seconds']:.3g} | "
-                         f"{r['error']:.3g} | {extra} |")
+            if extra_format is None:
+                extra = ", ".join(f"{k.replace('_', ' ')} {v:.3g}" for k, v in r["extras"].items()) or r["extra"]
+            else:
+                extra = format(r["extra_value"], extra_format)
+            lines.append(f"| {LABEL[m]} | {r['dx']:g} | {r['particles']} | {r['active']} | {r['steps']} | "
+                         f"{r['wall_seconds']:.3g} | {r['error']:.3g} | {extra} |")
+    # What the steps ran, once per distinct plan (the transfer differs between rows).
+    seen = []
+    for m in methods:
+        for r in by[problem][m]:
+            if r["stages"] not in seen:
+                seen.append(r["stages"])
+    lines += ["", "Stages per step: " + " | ".join(f"`{st}`" for st in seen), ""]
     return lines
 
 
-def fastest_per_level(problem, levels):
+def fastest_per_level(problem, levels, methods=METHODS):
     """For each error level, the run that reaches it in the least wall time."""
     lines = []
     for level in levels:
-        ok = [r for m in METHODS for r in by[problem][m] if r["error"] <= level]
+        ok = [r for m in methods for r in by[problem][m] if r["error"] <= level]
         if not ok:
             lines.append(f"| <= {level:g} | none of the runs | |")
             continue
@@ -150,9 +175,173 @@ if by["column"]:
     md += run_table("column", "profile error", "extra", None, FLUIDS)
     md.append("")
 
-md += ["## Not yet in this report", "",
-       "Problems 2 (wave speed), 5 (dam break against Martin & Moyce), 7 (Taylor-Green),",
-       "8 (standing wave), the dam-break speed/accuracy chart and the stability map are checked by the test",
-       "suite (`tests/step/test_projection.cpp`, `tests/step/test_simulation.cpp`,",
-       "`tests/step/test_failure_modes.cpp`) but not yet run as studies here.", ""]
+# ---- wave speed ------------------------------------------------------------------------------
+if by["wave"]:
+    md += ["## 2. Elastic wave speed",
+           "",
+           "A compression pulse v = v0 exp(-((x - 0.6) / 0.08)^2), v0 = 0.01 m/s, set up as a right-running",
+           "simple wave (F_xx = 1 - v / c), E = 100 kPa, rho = 1000 kg/m^3: along a free 2 m x 0.1 m strip",
+           "with nu = 0 (c = sqrt(E / rho) = 10 m/s) and along a 2 m x 0.2 m block between two slip walls",
+           "with nu = 0.3 (uniaxial strain, c = sqrt((lambda + 2 mu) / rho) = 11.6 m/s). Measured speed: the",
+           "slope of the pulse's velocity-weighted centroid over 24 samples until it is 0.3 m from the far",
+           "end; arrival: when that centroid passes a probe 1 m downstream, against 1 m / c.",
+           ""]
+    for case in ("bar", "confined"):
+        ms = [f"{case}:{m}" for m in METHODS]
+        md += [f"{LABEL[case]}:", ""]
+        md += run_table("wave", "speed error", "arrival error", "+.3g", ms)
+        md.append("")
+
+# ---- dam break -------------------------------------------------------------------------------
+if by["dambreak"]:
+    speed_accuracy_chart("dambreak", "2D dam break vs Martin & Moyce (1952): error against run time",
+                         "RMS relative surge-front error", "dambreak_speed_accuracy.png", DAMBREAK,
+                         ("projection:apic", "wc_K2e6:apic"))
+    md += ["## 5. Dam break against Martin & Moyce (1952)",
+           "",
+           "Column a = 0.1 m wide, 2a high (n^2 = 2), in a 0.6 m x 0.3 m slip tank, water 1000 kg/m^3, 4",
+           "particles per cell. Reference: Martin & Moyce (1952), Phil. Trans. R. Soc. A 244, Table 2 (surge",
+           "front Z = z/a against T = t sqrt(2g/a)) and Table 6 (residual height H = eta/(2a) at the back wall",
+           "against tau = t sqrt(g/a)), from `../shared/reference/`. Front: the largest x of the liquid on",
+           "the floor (y < 2 dx) before the first gap of more than two cells past x = a (the connected bulk,",
+           "not a lone splash). Error: RMS over the tabulated T <= 3.33 of Z/Z_ref - 1 with the best",
+           "gate-release shift dT in [0, 0.2] (the experiment's gate opens in finite time); the unshifted",
+           "error and dT are listed. Height: the highest particle in the first cell at the back wall, RMS",
+           "relative error over tau <= 2.3. The weakly compressible fluid (volumetric_fluid) starts",
+           "hydrostatic; its bulk modulus sets the time step (K = 2 MPa: c = 45 m/s against water's 1480).",
+           "",
+           "![dam break](dambreak_speed_accuracy.png)",
+           ""]
+    md += run_table("dambreak", "front error (shifted)", "extra", None, DAMBREAK)
+    md += ["", "Fastest run reaching each front accuracy:", "", "| RMS front error | method | wall |", "|---|---|---|"]
+    md += fastest_per_level("dambreak", [0.1, 0.05, 0.03, 0.025], DAMBREAK)
+    md.append("")
+
+# ---- Taylor-Green ----------------------------------------------------------------------------
+if by["taylor_green"]:
+    md += ["## 7. Taylor-Green vortex",
+           "",
+           "u = sin(kx) cos(ky), v = -cos(kx) sin(ky), k = pi, filling a closed unit slip box (which holds",
+           "the exact solution), projection fluid with nu = 0.05 m^2/s (Re = 20), no gravity, until the",
+           "energy has halved (t = 0.18 s). Exact: amplitude exp(-2 nu k^2 t), energy exp(-4 nu k^2 t).",
+           "Error: the worst relative amplitude error over 8 samples (least-squares fit of the mode to the",
+           "particle velocities).",
+           ""]
+    md += run_table("taylor_green", "amplitude error", "energy error", ".3g")
+    md.append("")
+
+# ---- standing wave ---------------------------------------------------------------------------
+if by["standing"]:
+    md += ["## 8. Standing wave in a tank",
+           "",
+           "Water h = 0.5 m deep in a 1 m tank (projection fluid), first mode eta = A cos(kx), k = pi/L,",
+           "A = 5 mm (kA = 0.016: linear), started flat with the mode's velocity field (from the potential",
+           "(A omega / k) cosh(ky) / sinh(kh) cos(kx)). Exact: omega^2 = g k tanh(k h), period 1.168 s",
+           "[Lamb 1932, art. 228]. Measured: the zero crossings of the mean height of the left quarter",
+           "minus that of the right quarter, over 3 periods; amplitude ratio: the last period's peak over",
+           "the first's (1 for no damping).",
+           ""]
+    md += run_table("standing", "period error", "extra", None)
+    md.append("")
+
+# ---- convergence table -----------------------------------------------------------------------
+conv = [("bar", "1. bar: RMS v_com error", METHODS), ("column", "4. hydrostatic column: profile error", FLUIDS),
+        ("standing", "8. standing wave: period error", METHODS)]
+if any(by[p] for p, _, _ in conv):
+    md += ["## 9. Convergence under refinement", "",
+           "Errors as dx is halved, the observed order between successive resolutions, log2(e(dx) / e(dx/2)),",
+           "and the least-squares slope over all of them.", ""]
+    for problem, title, ms in conv:
+        if not by[problem]:
+            continue
+        dxs = sorted({r["dx"] for m in ms for r in by[problem][m]}, reverse=True)
+        md += [f"{title}:", "",
+               "| method | " + " | ".join(f"dx = {d:g}" for d in dxs) + " | orders | slope |",
+               "|---|" + "---|" * len(dxs) + "---|---|"]
+        for m in ms:
+            e = {r["dx"]: r["error"] for r in by[problem][m]}
+            orders = [math.log2(e[a] / e[b]) for a, b in zip(dxs, dxs[1:]) if e.get(a, 0) > 0 and e.get(b, 0) > 0]
+            md.append(f"| {LABEL[m]} | " + " | ".join(f"{e[d]:.3g}" if d in e else "" for d in dxs) + " | " +
+                      ", ".join(f"{o:.2f}" for o in orders) + f" | {slope(by[problem][m]):.2f} |")
+        md.append("")
+
+# ---- stability map ---------------------------------------------------------------------------
+if by["stability"]:
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for m in METHODS:
+        pts = sorted(by["stability"][m], key=lambda r: r["extras"]["E"])
+        ax.semilogx([r["extras"]["E"] for r in pts], [r["error"] for r in pts], "o-", label=LABEL[m])
+    ax.set_xlabel("Young's modulus E [Pa] (neo-Hookean, nu = 0.3, rho = 1000 kg/m^3)")
+    ax.set_ylabel("largest stable dt / (dx / c)")
+    ax.set_title("Stability map: fixed time step, block dropped on a floor")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "stability_map.png", dpi=110)
+    plt.close(fig)
+    md += ["## Stability map", "",
+           "The largest fixed `solver.dt` that a 0.2 m neo-Hookean block (4 particles per cell, dx = 0.02 m)",
+           "dropped 0.1 m onto a separating floor survives for 0.3 s (past the impact) without a failed",
+           "check (energy budget, J, NaN, domain exit), by bisection in log dt over 7 halvings between",
+           "0.05 and 4, relative to dx / c with c = sqrt((lambda + 2 mu) / rho). The default adaptive step",
+           "uses cfl 0.4 of that.",
+           "",
+           "![stability map](stability_map.png)",
+           "",
+           "| method | E [Pa] | largest stable dt / (dx / c) | steps (all runs) | wall [s] |", "|---|---|---|---|---|"]
+    for m in METHODS:
+        for r in sorted(by["stability"][m], key=lambda r: r["extras"]["E"]):
+            md.append(f"| {LABEL[m]} | {r['extras']['E']:.0e} | {r['error']:.3g} | {r['steps']} | "
+                      f"{r['wall_seconds']:.3g} |")
+    md.append("")
+
+# ---- conclusions -----------------------------------------------------------------------------
+def fastest_text(problem, levels, methods=METHODS):
+    parts = []
+    for level in levels:
+        ok = [r for m in methods for r in by[problem][m] if r["error"] <= level]
+        if ok:
+            best = min(ok, key=lambda r: r["wall_seconds"])
+            parts.append(f"<= {level:g}: {LABEL[best['method']]} at dx = {best['dx']:g} ({best['wall_seconds']:.3g} s)")
+        else:
+            parts.append(f"<= {level:g}: none")
+    return "; ".join(parts)
+
+
+summary = ["## Conclusions", "", "Drawn from the tables above (regenerated with them):", ""]
+if by["bar"]:
+    summary.append("- Axial bar, fastest to each RMS error: " + fastest_text("bar", [0.1, 0.03, 0.01]) +
+                   ". Observed orders: " + ", ".join(f"{LABEL[m]} {slope(by['bar'][m]):.2f}" for m in METHODS) + ".")
+if by["dambreak"]:
+    summary.append("- Dam break, fastest to each front error: " +
+                   fastest_text("dambreak", [0.1, 0.05, 0.03], DAMBREAK) + ".")
+    pic = [r for r in by["dambreak"]["wc_K2e6:pic"]]
+    if pic:
+        summary.append(f"- PIC with the weakly compressible fluid stays far from the experiment (front error "
+                       f"{min(r['error'] for r in pic):.2g} at best): its dissipation acts as a large viscosity.")
+if by["disk"]:
+    apic = by["disk"]["apic"]
+    pic = by["disk"]["pic"]
+    if apic and pic:
+        lo, hi = (f"{100 * f(r['error'] for r in pic):.0f}%" for f in (min, max))
+        summary.append(f"- Rotating disk: APIC keeps angular momentum to {max(r['error'] for r in apic):.1g}; PIC loses "
+                       f"{lo if lo == hi else lo + ' to ' + hi} of it in 1 s.")
+if by["standing"]:
+    dxs = sorted({r["dx"] for m in METHODS for r in by["standing"][m]}, reverse=True)
+    per_dx = []
+    for d in dxs:
+        ratios = [r["extras"]["period_ratio"] for m in METHODS for r in by["standing"][m] if r["dx"] == d]
+        per_dx.append(f"dx = {d:g}: {min(ratios):.3f} to {max(ratios):.3f}")
+    summary.append("- Standing wave, measured period / exact per resolution: " + "; ".join(per_dx) + ". The finest "
+                   "resolution oscillates faster for every transfer, which no discretisation error explains (it grows "
+                   "with refinement). Open defect of the projection's free surface at fine resolution: switching the "
+                   "volume correction off, dt / 3 and a pressure tolerance of 1e-9 each change it by under 1% "
+                   "(checked by hand at dx = 0.0125, APIC).")
+if by["stability"]:
+    ratios = [r["error"] for m in METHODS for r in by["stability"][m]]
+    summary.append(f"- Stability: every transfer survives a fixed dt of {min(ratios):.2g} to {max(ratios):.2g} "
+                   "dx / c over four decades of stiffness: the explicit limit is the sound speed's, and the default "
+                   "cfl 0.4 keeps a margin of 2 or more.")
+summary.append("")
+md[6:6] = summary
 (out / "README.md").write_text("\n".join(md))

@@ -1,8 +1,9 @@
 // matpoint_verify PROBLEM [--quick]: the verification studies of scripts/verify, each against its
 // analytic or published reference. Prints one CSV row per run (no header):
-//   problem,method,dx,particles,steps,wall_seconds,error,metric,extra
+//   problem,method,dx,particles,steps,wall_seconds,error,metric,extra,active,stages
 // error: the problem's headline error (relative, dimensionless); metric: what that error is;
-// extra: one more measured figure ("name=value", or empty).
+// extra: more measured figures ("name=value;name=value", or empty); active: grid blocks (MPM)
+// or MAC cells (projection) at the end; stages: what each step ran (Simulation::stages, quoted).
 //
 // Problems:
 //   bar    axial vibration of an elastic strip fixed at x = 0 (nu = 0, so the 2D strip is a 1D bar):
@@ -19,7 +20,30 @@
 //          extra: the particles' own RMS scatter (volumetric), max |v| [m/s] (projection).
 //   disks  two elastic disks colliding [Sulsky, Chen & Schreyer 1994]: error: total momentum change
 //          / |p| of one disk; extra: kinetic + elastic energy at t = 3 s / start.
+//   wave   a compression pulse (a right-running simple wave, v = v0 exp(-((x - x0)/w)^2), F_xx = 1 -
+//          v / c) along a free strip with nu = 0 (c = sqrt(E / rho)) and along a block confined by
+//          slip walls, nu = 0.3 (uniaxial strain: c = sqrt((lambda + 2 mu) / rho)). error: |c_measured
+//          / c - 1|, c_measured the slope of the pulse's velocity-weighted centroid against time;
+//          extra: arrival time error at a probe 1 m downstream.
+//   dambreak  2D dam break, column a = 0.1 m wide and 2a high (n^2 = 2) in a 0.6 x 0.3 m slip tank,
+//          against Martin & Moyce (1952, Tables 2 and 6; ../shared/reference): projection fluid per
+//          transfer, volumetric_fluid at three bulk moduli (APIC) and per transfer at K = 2 MPa.
+//          error: RMS over the tabulated T <= 3.33 of the relative surge-front error with the best
+//          gate-release shift dT in [0, 0.2]; extra: the unshifted error, dT, and the RMS error of
+//          the residual height at the back wall (Table 6, tau <= 2.3).
+//   standing  linear standing wave in a 1 m tank of depth h = 0.5 m, eta = A cos(kx), k = pi/L,
+//          A = 5 mm, projection fluid, started flat with the mode's velocity field: period against
+//          omega^2 = g k tanh(k h) [Lamb 1932, art. 228]. error: |T/T_exact - 1| over 3 periods;
+//          extra: amplitude after 3 periods / start.
+//   taylor_green  viscous Taylor-Green vortex in a closed slip box (nu = 0.05 m^2/s, k = pi),
+//          projection fluid: error: worst relative error of the mode's amplitude against
+//          exp(-2 nu k^2 t) until the energy has halved; extra: the same for the energy.
+//   stability  largest stable fixed dt / (dx / c) (bisection, 7 halvings) for a neo-Hookean block
+//          dropped on a floor, per transfer and Young's modulus 1e4 .. 1e7 Pa; c = sqrt((lambda +
+//          2 mu) / rho). error: that ratio; extra: E.
+#include <algorithm>
 #include <chrono>
+#include <filesystem>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -29,7 +53,7 @@
 
 #include <numbers>
 
-#include "../tests/helpers.h"
+#include "../tests/fluid_helpers.h"
 #include "matpoint/core/errors.h"
 #include "matpoint/grid/mac_grid.h"
 
@@ -47,10 +71,21 @@ const Method methods[] = {{"pic", Transfer::pic, 0.0},
                           {"flip0.99", Transfer::flip, 0.99},
                           {"apic", Transfer::apic, 0.0}};
 
-void row(const char* problem, const std::string& method, double dx, std::size_t particles, long steps, double wall,
+/// What a run was: particles, active grid blocks (MPM) or MAC cells (projection) at its end, and
+/// the stages its steps ran.
+struct RunInfo {
+    std::size_t particles = 0, active = 0;
+    std::string stages;
+};
+RunInfo info_of(Simulation<double, 2>& sim) {
+    const bool projection = sim.plan().projection && !sim.plan().mixed;
+    return {sim.particles().size(), projection ? sim.active_cells() : sim.active_blocks(), sim.stages()};
+}
+
+void row(const char* problem, const std::string& method, double dx, const RunInfo& info, long steps, double wall,
          double error, const char* metric, const std::string& extra) {
-    std::printf("%s,%s,%.6g,%zu,%ld,%.4g,%.6g,%s,%s\n", problem, method.c_str(), dx, particles, steps, wall, error, metric,
-                extra.c_str());
+    std::printf("%s,%s,%.6g,%zu,%ld,%.4g,%.6g,%s,%s,%zu,\"%s\"\n", problem, method.c_str(), dx, info.particles, steps, wall,
+                error, metric, extra.c_str(), info.active, info.stages.c_str());
     std::fflush(stdout);
 }
 
@@ -114,7 +149,7 @@ void bar(bool quick) {
             double period_err = std::nan("");
             if (t_cross.size() >= 2)
                 period_err = (2 * (t_cross.back() - t_cross.front()) / double(t_cross.size() - 1)) / period - 1;
-            row("bar", m.name, dx, p.size(), sim.step_index(), wall, err, "rms_vcom_rel",
+            row("bar", m.name, dx, info_of(sim), sim.step_index(), wall, err, "rms_vcom_rel",
                 "period_error=" + std::to_string(period_err));
         }
 }
@@ -137,7 +172,7 @@ void disk(bool quick) {
             sim.advance_to(1.0);
             const double wall = seconds_since(t0);
             const auto end = sim.totals();
-            row("disk", m.name, dx, p.size(), sim.step_index(), wall,
+            row("disk", m.name, dx, info_of(sim), sim.step_index(), wall,
                 std::abs(end.angular_momentum[0] / start.angular_momentum[0] - 1), "angular_momentum_loss",
                 "energy_ratio=" + std::to_string(end.kinetic_energy / start.kinetic_energy));
         }
@@ -165,7 +200,7 @@ void disks(bool quick) {
             const double wall = seconds_since(t0);
             const auto end = sim.totals();
             const double energy_ratio = end.kinetic_energy / start.kinetic_energy;
-            row("disks", m.name, dx, sim.particles().size(), sim.step_index(), wall,
+            row("disks", m.name, dx, info_of(sim), sim.step_index(), wall,
                 (end.momentum - start.momentum).norm() / p_one, "momentum_change_rel",
                 failed.empty() ? "kinetic_ratio_t3=" + std::to_string(energy_ratio) : "failed");
         }
@@ -235,8 +270,291 @@ void column(bool quick) {
                     e2 += e * e, ++n;
                 }
             }
-            row("column", f.name, dx, p.size(), sim.step_index(), wall, std::sqrt(e2 / std::max(n, 1)), "rms_pressure_rel",
+            row("column", f.name, dx, info_of(sim), sim.step_index(), wall, std::sqrt(e2 / std::max(n, 1)), "rms_pressure_rel",
                 extra);
+        }
+}
+
+
+// ---- elastic wave speed -----------------------------------------------------------------------
+void wave(bool quick) {
+    const double E = 1e5, rho = 1000, v0 = 0.01, x0 = 0.6, w = 0.08;
+    const std::vector<double> dxs = quick ? std::vector<double>{0.02, 0.01} : std::vector<double>{0.02, 0.01, 0.005};
+    struct Case {
+        const char* name;
+        double nu;
+        bool confined;
+    };
+    for (const Case cs : {Case{"bar", 0.0, false}, Case{"confined", 0.3, true}})
+        for (const Method& m : methods)
+            for (double dx : dxs) {
+                const double mu = E / (2 * (1 + cs.nu)), lambda = E * cs.nu / ((1 + cs.nu) * (1 - 2 * cs.nu));
+                const double c = cs.confined ? std::sqrt((lambda + 2 * mu) / rho) : std::sqrt(E / rho);
+                // The free strip floats 0.2 m from every wall; the confined block fills the height
+                // between two slip walls (v_y = 0 there: uniaxial strain).
+                const double H = cs.confined ? 0.2 : 0.5;
+                int mat = 0;
+                Simulation<double, 2> sim = method_simulation(m, dx, BoundaryMode::slip, Vec<double, 2>(0, 0),
+                                                              Vec<double, 2>(2.4, H), E, cs.nu, mat);
+                const double y0 = cs.confined ? 0.0 : 0.2, y1 = cs.confined ? H : 0.3;
+                test::add_body<2>(sim, "bar", mat, test::box<2>(Vec<double, 2>(0.2, y0), Vec<double, 2>(2.2, y1)), 4,
+                                  Vec<double, 2>::Zero());
+                auto& p = sim.particles();
+                for (std::size_t i = 0; i < p.size(); ++i) {
+                    const double v = v0 * std::exp(-std::pow((p.x[i][0] - x0) / w, 2));
+                    p.v[i] = Vec<double, 2>(v, 0);
+                    p.F[i](0, 0) = 1 - v / c;  // u(x - ct): strain -v / c
+                    p.J[i] = p.F[i].determinant();
+                }
+                sim.refresh_max_speed();
+                auto centroid = [&] {
+                    double num = 0, den = 0;
+                    for (std::size_t i = 0; i < p.size(); ++i)
+                        if (p.v[i][0] > 0) num += p.m[i] * p.v[i][0] * p.x[i][0], den += p.m[i] * p.v[i][0];
+                    return num / den;
+                };
+                // Centroid positions from t = 0.01 s until the pulse is 0.3 m from the far end.
+                const double t_end = (2.2 - 0.3 - x0) / c;
+                std::vector<double> ts, xs;
+                const auto t0 = std::chrono::steady_clock::now();
+                for (int k = 1; k <= 24; ++k) {
+                    const double t = 0.01 + (t_end - 0.01) * k / 24;
+                    sim.advance_to(t);
+                    ts.push_back(t), xs.push_back(centroid());
+                }
+                const double wall = seconds_since(t0);
+                double mt = 0, mx = 0;
+                for (std::size_t k = 0; k < ts.size(); ++k) mt += ts[k], mx += xs[k];
+                mt /= double(ts.size()), mx /= double(ts.size());
+                double sxy = 0, sxx = 0;
+                for (std::size_t k = 0; k < ts.size(); ++k) sxy += (ts[k] - mt) * (xs[k] - mx), sxx += (ts[k] - mt) * (ts[k] - mt);
+                const double c_measured = sxy / sxx;
+                // Arrival at x0 + 1 m: the sampled centroid crossing, interpolated.
+                double arrival = std::nan("");
+                for (std::size_t k = 1; k < ts.size(); ++k)
+                    if (xs[k - 1] < x0 + 1 && xs[k] >= x0 + 1)
+                        arrival = ts[k - 1] + (ts[k] - ts[k - 1]) * (x0 + 1 - xs[k - 1]) / (xs[k] - xs[k - 1]);
+                row("wave", std::string(cs.name) + ":" + m.name, dx, info_of(sim), sim.step_index(), wall,
+                    std::abs(c_measured / c - 1), "wave_speed_rel",
+                    "arrival_error=" + std::to_string(arrival * c / 1.0 - 1));
+            }
+}
+
+// ---- dam break against Martin & Moyce ---------------------------------------------------------
+void dambreak(bool quick) {
+    const std::filesystem::path ref_dir = std::filesystem::path(MATPOINT_SOURCE_DIR) / ".." / "shared" / "reference";
+    const std::filesystem::path front_file = ref_dir / "dam_break_martin_moyce_1952.csv",
+                                height_file = ref_dir / "dam_break_martin_moyce_1952_height.csv";
+    if (!std::filesystem::exists(front_file) || !std::filesystem::exists(height_file)) {
+        std::fprintf(stderr, "matpoint_verify: dambreak skipped: %s is absent\n", ref_dir.c_str());
+        return;
+    }
+    const auto front_ref = test::read_reference(front_file), height_ref = test::read_reference(height_file);
+    const double a = 0.1, g = test::g;
+    const double T_scale = std::sqrt(2 * g / a), tau_scale = std::sqrt(g / a);
+    const double T_last = 3.33;
+    const std::vector<double> dxs = quick ? std::vector<double>{0.01, 0.005} : std::vector<double>{0.01, 0.005, 0.0025};
+    struct Fluid {
+        std::string name;
+        double K;  // 0: projection
+        Method m;
+    };
+    std::vector<Fluid> fluids;
+    for (const Method& m : methods) fluids.push_back({std::string("projection:") + m.name, 0, m});
+    fluids.push_back({"wc_K2e5:apic", 2e5, methods[3]});
+    fluids.push_back({"wc_K2e7:apic", 2e7, methods[3]});
+    for (const Method& m : methods) fluids.push_back({std::string("wc_K2e6:") + m.name, 2e6, m});
+    for (const Fluid& f : fluids)
+        for (double dx : dxs) {
+            SolverSettings s;
+            s.transfer = f.m.transfer;
+            s.flip_ratio = f.m.flip;
+            const std::string model = f.K > 0 ? R"({"model": "volumetric_fluid", "density": 1000, "bulk_modulus": )" +
+                                                    std::to_string(f.K) + "}"
+                                              : R"({"model": "incompressible_fluid", "density": 1000})";
+            Simulation<double, 2> sim =
+                test::fluid_box<2>(Vec<double, 2>(0.6, 0.3), dx, Vec<double, 2>(a, 2 * a), s, model);
+            auto& p = sim.particles();
+            if (f.K > 0)  // hydrostatic start
+                for (std::size_t i = 0; i < p.size(); ++i) p.J[i] = 1 - 1000 * g * (2 * a - p.x[i][1]) / f.K;
+            std::vector<std::pair<double, double>> front, height;  // (T, Z), (tau, H)
+            std::string failed;
+            const auto t0 = std::chrono::steady_clock::now();
+            try {
+                for (double T = 0.05; T <= T_last + 0.1 + 1e-9; T += 0.05) {
+                    sim.advance_to(T / T_scale);
+                    front.emplace_back(T, test::surge_front(p, dx, a) / a);
+                    double eta = 0;
+                    for (const auto& x : p.x)
+                        if (x[0] < dx) eta = std::max(eta, x[1]);
+                    height.emplace_back(T / T_scale * tau_scale, eta / (2 * a));
+                }
+            } catch (const SimulationError& e) {
+                failed = e.what();
+            }
+            const double wall = seconds_since(t0);
+            if (!failed.empty()) {
+                row("dambreak", f.name, dx, info_of(sim), sim.step_index(), wall, std::nan(""), "front_rms_rel", "failed=1");
+                continue;
+            }
+            auto front_error = [&](double dT) {  // the experiment at T is the simulation at T - dT
+                double e2 = 0;
+                int n = 0;
+                for (const auto& [T, Z] : front_ref) {
+                    if (T > T_last || T - dT < 0.05) continue;
+                    const double e = test::interpolate(front, T - dT) / Z - 1;
+                    e2 += e * e, ++n;
+                }
+                return std::sqrt(e2 / n);
+            };
+            double best = front_error(0), best_dT = 0;
+            for (double dT = 0.01; dT <= 0.2 + 1e-9; dT += 0.01)
+                if (front_error(dT) < best) best = front_error(dT), best_dT = dT;
+            double h2 = 0;
+            int nh = 0;
+            for (const auto& [tau, H] : height_ref) {
+                if (tau > 2.3) continue;
+                const double e = test::interpolate(height, tau) / H - 1;
+                h2 += e * e, ++nh;
+            }
+            row("dambreak", f.name, dx, info_of(sim), sim.step_index(), wall, best, "front_rms_rel",
+                "unshifted=" + std::to_string(front_error(0)) + ";dT=" + std::to_string(best_dT) +
+                    ";height_rms=" + std::to_string(std::sqrt(h2 / nh)));
+        }
+}
+
+// ---- standing wave ----------------------------------------------------------------------------
+void standing(bool quick) {
+    const double L = 1, h = 0.5, A = 0.005, g = test::g;
+    const double k = std::numbers::pi / L, omega = std::sqrt(g * k * std::tanh(k * h)), period = 2 * std::numbers::pi / omega;
+    const std::vector<double> dxs = quick ? std::vector<double>{0.05, 0.025} : std::vector<double>{0.05, 0.025, 0.0125};
+    for (const Method& m : methods)
+        for (double dx : dxs) {
+            SolverSettings s;
+            s.transfer = m.transfer;
+            s.flip_ratio = m.flip;
+            s.cfl = 1;
+            s.dt_max = period / 200;
+            Simulation<double, 2> sim = test::fluid_scene<2>(Vec<double, 2>(L, 0.8), dx, Vec<double, 2>(L, h), s);
+            auto& p = sim.particles();
+            // Velocity potential phi = (A omega / k) cosh(k y) / sinh(k h) cos(k x) at the instant the
+            // surface is flat and rising at x = 0: eta(0, t) = A sin(omega t).
+            for (std::size_t i = 0; i < p.size(); ++i) {
+                const double x = p.x[i][0], y = p.x[i][1], q = A * omega / std::sinh(k * h);
+                p.v[i] = Vec<double, 2>(-q * std::cosh(k * y) * std::sin(k * x), q * std::sinh(k * y) * std::cos(k * x));
+                p.C[i] << -q * k * std::cosh(k * y) * std::cos(k * x), -q * k * std::sinh(k * y) * std::sin(k * x),
+                    -q * k * std::sinh(k * y) * std::sin(k * x), q * k * std::cosh(k * y) * std::cos(k * x);
+            }
+            sim.refresh_max_speed();
+            // Signal: mean height of the left quarter minus that of the right quarter (the mode is
+            // antisymmetric about x = L/2); its zero crossings are half a period apart.
+            auto signal = [&] {
+                double l = 0, r = 0;
+                int nl = 0, nr = 0;
+                for (const auto& x : p.x) {
+                    if (x[0] < L / 4) l += x[1], ++nl;
+                    if (x[0] > 3 * L / 4) r += x[1], ++nr;
+                }
+                return l / nl - r / nr;
+            };
+            const double s0 = signal();
+            std::vector<double> crossings;
+            double prev = s0, prev_t = 0, peak_first = 0, peak_last = 0;
+            const int samples_per_period = 40, periods = 3;
+            const auto t0 = std::chrono::steady_clock::now();
+            for (int n = 1; n <= samples_per_period * periods; ++n) {
+                const double t = period * n / samples_per_period;
+                sim.advance_to(t);
+                const double v = signal() - s0;
+                if (n > 1 && (prev > 0) != (v > 0)) crossings.push_back(prev_t + (t - prev_t) * prev / (prev - v));
+                if (n <= samples_per_period) peak_first = std::max(peak_first, std::abs(v));
+                if (n > samples_per_period * (periods - 1)) peak_last = std::max(peak_last, std::abs(v));
+                prev = v, prev_t = t;
+            }
+            const double wall = seconds_since(t0);
+            double measured = std::nan("");
+            if (crossings.size() >= 2)
+                measured = 2 * (crossings.back() - crossings.front()) / double(crossings.size() - 1);
+            row("standing", m.name, dx, info_of(sim), sim.step_index(), wall, std::abs(measured / period - 1),
+                "period_rel", "period_ratio=" + std::to_string(measured / period) +
+                                  ";amplitude_ratio=" + std::to_string(peak_last / peak_first));
+        }
+}
+
+// ---- Taylor-Green vortex ----------------------------------------------------------------------
+void taylor_green(bool quick) {
+    const double k = test::taylor_green_k, mu = 50, nu = mu / 1000;
+    const std::vector<double> dxs = quick ? std::vector<double>{1.0 / 16, 1.0 / 32}
+                                          : std::vector<double>{1.0 / 16, 1.0 / 32, 1.0 / 64};
+    for (const Method& m : methods)
+        for (double dx : dxs) {
+            SolverSettings s;
+            s.transfer = m.transfer;
+            s.flip_ratio = m.flip;
+            s.cfl = 0.5;
+            s.dt_max = 0.02;
+            Simulation<double, 2> sim = test::taylor_green_scene(dx, s, mu);
+            auto amplitude = [&] { return test::taylor_green_amplitude(sim.particles()); };
+            const double A0 = amplitude(), E0 = sim.totals().kinetic_energy;
+            const double t_half = std::log(2.0) / (4 * nu * k * k);
+            double worst_A = 0, worst_E = 0;
+            const auto t0 = std::chrono::steady_clock::now();
+            for (int n = 1; n <= 8; ++n) {
+                const double t = t_half * n / 8;
+                sim.advance_to(t);
+                const double A_ref = std::exp(-2 * nu * k * k * t), E_ref = std::exp(-4 * nu * k * k * t);
+                worst_A = std::max(worst_A, std::abs(amplitude() / A0 - A_ref) / A_ref);
+                worst_E = std::max(worst_E, std::abs(sim.totals().kinetic_energy / E0 - E_ref) / E_ref);
+            }
+            row("taylor_green", m.name, dx, info_of(sim), sim.step_index(), seconds_since(t0), worst_A, "amplitude_rel",
+                "energy_error=" + std::to_string(worst_E));
+        }
+}
+
+// ---- stability map ----------------------------------------------------------------------------
+void stability(bool quick) {
+    const double rho = 1000, nu = 0.3, dx = 0.02;
+    const std::vector<double> moduli = quick ? std::vector<double>{1e4, 1e6} : std::vector<double>{1e4, 1e5, 1e6, 1e7};
+    for (const Method& m : methods)
+        for (double E : moduli) {
+            const double mu = E / (2 * (1 + nu)), lambda = E * nu / ((1 + nu) * (1 - 2 * nu));
+            const double c = std::sqrt((lambda + 2 * mu) / rho), dt_wave = dx / c;
+            long steps = 0;
+            RunInfo info;
+            // A 0.2 m block dropped from 0.1 m onto a separating floor, 0.3 s (past the impact).
+            auto stable = [&](double ratio) {
+                SolverSettings s;
+                s.transfer = m.transfer;
+                s.flip_ratio = m.flip;
+                s.fixed_dt = ratio * dt_wave;
+                Simulation<double, 2> sim = test::box_simulation<2>(dx, Vec<double, 2>(0, -9.81), s, BoundaryMode::separate,
+                                                                    Vec<double, 2>::Zero(), Vec<double, 2>(0.6, 0.6));
+                const int mat = sim.add_material(test::material_from<2>(
+                    R"({"model": "neo_hookean", "density": 1000, "youngs_modulus": )" + std::to_string(E) +
+                    R"(, "poisson_ratio": 0.3})"));
+                test::add_body<2>(sim, "block", mat, test::box<2>(Vec<double, 2>(0.2, 0.1), Vec<double, 2>(0.4, 0.3)), 4,
+                                  Vec<double, 2>::Zero());
+                try {
+                    sim.advance_to(0.3);
+                } catch (const SimulationError&) {
+                    info = info_of(sim);
+                    return false;
+                }
+                info = info_of(sim);
+                steps += sim.step_index();
+                return true;
+            };
+            const auto t0 = std::chrono::steady_clock::now();
+            double lo = 0.05, hi = 4;
+            if (!stable(lo)) hi = lo, lo = 0;
+            else if (stable(hi)) lo = hi;
+            else
+                for (int it = 0; it < 7; ++it) {
+                    const double mid = std::sqrt(lo * hi);  // bisection in log
+                    (stable(mid) ? lo : hi) = mid;
+                }
+            row("stability", m.name, dx, info, steps, seconds_since(t0), lo, "dt_max_over_dx_c",
+                "E=" + std::to_string(E));
         }
 }
 
@@ -244,7 +562,9 @@ void column(bool quick) {
 
 int main(int argc, char** argv) {
     if (argc < 2) {
-        std::fprintf(stderr, "usage: matpoint_verify bar|disk|disks|column|all [--quick]\n");
+        std::fprintf(stderr,
+                     "usage: matpoint_verify bar|disk|disks|column|wave|dambreak|standing|taylor_green|stability|all "
+                     "[--quick]\n");
         return 2;
     }
     const std::string what = argv[1];
@@ -254,6 +574,11 @@ int main(int argc, char** argv) {
         if (what == "disk" || what == "all") disk(quick);
         if (what == "disks" || what == "all") disks(quick);
         if (what == "column" || what == "all") column(quick);
+        if (what == "wave" || what == "all") wave(quick);
+        if (what == "dambreak" || what == "all") dambreak(quick);
+        if (what == "standing" || what == "all") standing(quick);
+        if (what == "taylor_green" || what == "all") taylor_green(quick);
+        if (what == "stability" || what == "all") stability(quick);
     } catch (const std::exception& e) {
         std::fprintf(stderr, "matpoint_verify: %s\n", e.what());
         return 1;

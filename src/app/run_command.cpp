@@ -101,9 +101,16 @@ constexpr const char* resume_help =
     "or from the start where none was written), with the scene and options it was started with; frames\n"
     "after the checkpoint are written again. The final frame is bit for bit the uninterrupted run's.\n";
 constexpr const char* validate_help =
-    "usage: matpoint validate SCENE.json [--set /json/pointer=VALUE]...\n"
+    "usage: matpoint validate SCENE.json [--set /json/pointer=VALUE]... [--advise ERROR [--results FILE]]\n"
     "Reads and checks the scene as run would, samples the bodies, and prints particles per body,\n"
-    "the memory estimate, each material's stable dt and the estimated number of steps. Exit 0 or 2.\n";
+    "the memory estimate, each material's stable dt, the estimated number of steps and the stages a\n"
+    "step runs. Exit 0 or 2.\n"
+    "--advise ERROR suggests dx and method for that error from the verification study of the scene's\n"
+    "kind (FILE, default docs/verification/results.csv of scripts/verify): fluids use the dam break\n"
+    "against Martin & Moyce (RMS surge-front error), solids the axial bar (RMS v_com error), a scene\n"
+    "with both the finer of the two. Among the study's runs with error <= ERROR the one with the least\n"
+    "wall time gives the method and dx; that dx is scaled by the scene's smallest body extent over the\n"
+    "study's (0.1 m in both studies), as the errors depend on dx relative to the body's size.\n";
 constexpr const char* bench_help =
     "usage: matpoint bench SCENE.json [--steps N] [--threads N] [--set /json/pointer=VALUE]...\n"
     "Runs N steps (default 100) after 3 warm-up steps and prints particle-steps per second for the\n"
@@ -267,6 +274,12 @@ int run_loaded(LoadedScene<dim, T>& scene, const RunOptions& o, const fs::path& 
     std::printf("matpoint: wrote %d frames of %zu particles to %s (particles.h5, particles.xdmf, stats.csv); "
                 "%ld steps in %.2f s, %.3g particle-steps/s\n",
                 frames + 1, sim.particles().size(), out.string().c_str(), total_steps, total_wall, rate);
+    const bool projection_only = sim.plan().projection && !sim.plan().mixed;
+    std::printf("  stages: %s\n  active at the end: %s\n", sim.stages().c_str(),
+                projection_only ? (std::to_string(sim.active_cells()) + " MAC cells").c_str()
+                : sim.plan().mixed
+                    ? (std::to_string(sim.active_blocks()) + " grid blocks, " + std::to_string(sim.active_cells()) + " MAC cells").c_str()
+                    : (std::to_string(sim.active_blocks()) + " grid blocks").c_str());
     return 0;
 }
 
@@ -295,6 +308,14 @@ int parse_run_options(const std::vector<std::string>& args, std::size_t first, R
             const long n = std::strtol(v.c_str(), &end, 10);
             if (!end || *end || n < 1) throw InputError("--steps: expected a positive integer, got " + v);
             o.steps = int(n);
+        } else if (a == "--advise") {
+            const std::string& v = value("--advise");
+            char* end = nullptr;
+            const double e = std::strtod(v.c_str(), &end);
+            if (!end || *end || !(e > 0 && e < 10)) throw InputError("--advise: expected a target error in (0, 10), e.g. 0.03, got " + v);
+            o.advise = e;
+        } else if (a == "--results") {
+            o.results = value("--results");
         } else if (a == "--quiet") {
             o.quiet = true;
         } else if (a == "--force") {
@@ -431,6 +452,31 @@ int validate_scene(const RunOptions& o) {
                         format_number(dt).c_str(), format_number(std::ceil(s.info.end_time / dt)).c_str(),
                         format_number(s.info.end_time).c_str(),
                         int(std::ceil(s.info.end_time * s.info.frame_rate - 1e-9)));
+            std::printf("  stages: %s\n", sim.stages().c_str());
+            if (o.advise > 0) {
+                AdviceRequest q;
+                q.target = o.advise;
+                q.results = o.results.empty() ? std::string(MATPOINT_VERIFICATION_RESULTS) : o.results;
+                q.dx = double(sim.dx());
+                q.dim = dim;
+                q.particles = p.size();
+                // Per body: its model's kind and the smallest side of its particles' bounding box.
+                const std::size_t nb = sim.bodies().size();
+                std::vector<Vec<double, dim>> lo(nb, Vec<double, dim>::Constant(1e300)), hi(nb, Vec<double, dim>::Constant(-1e300));
+                for (std::size_t i = 0; i < p.size(); ++i) {
+                    const std::size_t b = std::size_t(p.body[i]);
+                    lo[b] = lo[b].cwiseMin(p.x[i].template cast<double>());
+                    hi[b] = hi[b].cwiseMax(p.x[i].template cast<double>());
+                }
+                q.feature = 1e300;
+                for (std::size_t b = 0; b < nb; ++b) {
+                    const std::string model = sim.materials()[std::size_t(sim.bodies()[b].material)].model_name();
+                    const bool fluid = model == "volumetric_fluid" || model == "incompressible_fluid";
+                    (fluid ? q.fluid : q.solid) = true;
+                    if (hi[b][0] >= lo[b][0]) q.feature = std::min(q.feature, (hi[b] - lo[b]).minCoeff() + q.dx / 2);
+                }
+                advise(q);
+            }
         },
         scene);
     return 0;

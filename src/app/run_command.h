@@ -18,7 +18,22 @@ struct RunOptions {
     int checkpoint_every = -1;  ///< frames between checkpoints; 0 never; -1 every frame once a run is estimated > 60 s
     bool help = false;
     int steps = 100;  ///< bench
+    double advise = 0;    ///< validate --advise ERROR: > 0 asks for dx and method
+    std::string results;  ///< validate --results FILE (default: the source tree's docs/verification/results.csv)
 };
+
+/// What validate --advise knows of the scene (advise.cpp).
+struct AdviceRequest {
+    double target = 0;
+    std::string results;
+    bool fluid = false, solid = false;  ///< the scene has fluid / solid bodies
+    double feature = 0;                 ///< smallest body extent [m]
+    double dx = 0;
+    int dim = 2;
+    std::size_t particles = 0;
+};
+/// Prints dx and method reaching `target` on the verification study of the scene's kind.
+void advise(const AdviceRequest& q);
 
 /// --threads N: limits oneTBB's parallelism while the returned handle lives (N <= 0: all cores).
 std::shared_ptr<void> thread_limit(int threads);

@@ -11,20 +11,24 @@
 
 namespace matpoint::test {
 
-/// Runs `matpoint ARGS` through the shell; returns its exit code, stderr into *err.
-inline int run_matpoint(const std::string& args, std::string* err = nullptr) {
+/// Runs `matpoint ARGS` through the shell; returns its exit code, stderr into *err, stdout into *out.
+inline int run_matpoint(const std::string& args, std::string* err = nullptr, std::string* out = nullptr) {
     // One log per call and process: ctest runs the cases in parallel.
     static int calls = 0;
     const std::filesystem::path log = std::filesystem::temp_directory_path() /
                                       ("matpoint_test_stderr_" + std::to_string(getpid()) + "_" + std::to_string(++calls) + ".txt");
-    const std::string cmd = std::string(MATPOINT_BINARY) + " " + args + " 2> " + log.string() + " > /dev/null";
+    const std::string out_log = log.string() + ".out";
+    const std::string cmd = std::string(MATPOINT_BINARY) + " " + args + " 2> " + log.string() + " > " + out_log;
     const int status = std::system(cmd.c_str());
-    if (err) {
-        std::ifstream in(log);
+    auto slurp = [](const std::string& path) {
+        std::ifstream in(path);
         std::stringstream s;
         s << in.rdbuf();
-        *err = s.str();
-    }
+        return s.str();
+    };
+    if (err) *err = slurp(log.string());
+    if (out) *out = slurp(out_log);
+    std::filesystem::remove(out_log);
     return WEXITSTATUS(status);
 }
 

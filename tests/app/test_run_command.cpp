@@ -224,6 +224,33 @@ TEST_CASE("command line: validate, info, materials, mesh and --help answer", "[a
     CHECK(run_matpoint("info /no/such.h5") != 0);
 }
 
+TEST_CASE("validate --advise: the fastest study run within the target, its dx scaled to the scene", "[app]") {
+    // A results file of two studies: for 0.05 the fastest fluid run within it is projection:apic at
+    // dx = 0.01 (1 s; wc at 0.5 s misses it); the scene's smallest body (water_fast, 0.2 m) is twice
+    // the study's 0.1 m, so dx = 0.02. For 0.01 nothing reaches it: the most accurate run is named.
+    const fs::path results = write_scene("matpoint_test_results.csv",
+                                         "problem,method,dx,particles,steps,wall_seconds,error,metric,extra,active,stages\n"
+                                         "dambreak,projection:apic,0.01,800,10,1.0,0.04,front,,1,\"x\"\n"
+                                         "dambreak,projection:pic,0.005,3200,10,3.0,0.02,front,,1,\"x\"\n"
+                                         "dambreak,wc_K2e6:apic,0.01,800,10,0.5,0.08,front,,1,\"x\"\n"
+                                         "bar,apic,0.05,100,10,0.1,0.05,rms,,1,\"x\"\n");
+    const fs::path scene = write_scene("matpoint_test_advise.json", R"({
+      "dim": 2, "domain": {"min": [0, 0], "max": [1, 1]}, "dx": 0.025, "gravity": [0, -9.81], "end_time": 0.1,
+      "bodies": [{"name": "water", "material": "water_fast", "shape": {"type": "box", "min": [0, 0], "max": [0.4, 0.2]}}]})");
+    std::string out, err;
+    REQUIRE(run_matpoint("validate " + scene.string() + " --advise 0.05 --results " + results.string(), &err, &out) == 0);
+    INFO(out);
+    CHECK(out.find("stages: MPM (quadratic, APIC)") != std::string::npos);
+    CHECK(out.find("fastest run reaching it: projection:apic at dx = 0.01") != std::string::npos);
+    CHECK(out.find("dx = 0.02 m --set /solver/transfer=apic (material model incompressible_fluid)") != std::string::npos);
+    CHECK(out.find("bar (") == std::string::npos);  // a fluid scene: the dam-break study only
+    REQUIRE(run_matpoint("validate " + scene.string() + " --advise 0.01 --results " + results.string(), &err, &out) == 0);
+    CHECK(out.find("no run reaches it; the most accurate: projection:pic at dx = 0.005") != std::string::npos);
+    CHECK(run_matpoint("validate " + scene.string() + " --advise 0.05 --results /nonexistent.csv", &err) == 2);
+    CHECK(err.find("cannot read the verification results") != std::string::npos);
+    CHECK(run_matpoint("validate " + scene.string() + " --advise -1", &err) == 2);
+}
+
 TEST_CASE("end to end: scene.resolved.json reruns the same simulation bit for bit", "[app][2d]") {
     const fs::path scene = write_scene("matpoint_rerun.json", small_scene);
     const fs::path a = fs::temp_directory_path() / "matpoint_rerun_a", b = fs::temp_directory_path() / "matpoint_rerun_b";

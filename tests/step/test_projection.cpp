@@ -13,34 +13,15 @@
 
 #include <tbb/global_control.h>
 
-#include "../helpers.h"
+#include "../fluid_helpers.h"
 #include "matpoint/grid_update/pressure_projection.h"
 #include "matpoint/step/simulation.h"
 
 using namespace matpoint;
+using namespace matpoint::test;
 namespace fs = std::filesystem;
 
 namespace {
-
-constexpr double g = 9.81;
-
-template <int dim>
-Simulation<double, dim> fluid_scene(const Vec<double, dim>& domain_max, double dx, const Vec<double, dim>& fluid_max,
-                                    SolverSettings s, double viscosity = 0, bool gravity = true,
-                                    BoundaryMode walls = BoundaryMode::slip) {
-    Domain<double, dim> d;
-    d.max = domain_max;
-    d.boundary = walls;
-    Vec<double, dim> gv = Vec<double, dim>::Zero();
-    if (gravity) gv[dim - 1] = -g;
-    Simulation<double, dim> sim(d, dx, gv, s);
-    std::ostringstream m;
-    m << R"({"model": "incompressible_fluid", "density": 1000, "viscosity": )" << viscosity << "}";
-    const int mat = sim.add_material(test::material_from<dim>(m.str()));
-    test::add_body<dim>(sim, "water", mat, test::box<dim>(Vec<double, dim>::Zero(), fluid_max), double(1 << dim),
-                        Vec<double, dim>::Zero());
-    return sim;
-}
 
 /// max over fluid cells of |div u| dx / max |u| on the fluid faces.
 template <int dim>
@@ -49,40 +30,6 @@ double relative_divergence(const MacGrid<double, dim>& mac) {
     for (std::size_t i = 0; i < mac.size(); ++i)
         if (mac.label[i] == CellLabel::fluid) d = std::max(d, std::abs(cell_divergence(mac, i)));
     return d * mac.dx() / std::max(max_fluid_face_speed(mac), 1e-300);
-}
-
-/// The surge front: the largest x of the liquid on the floor (y < 2 dx) before the first gap of
-/// more than two cells beyond the column's width a (the connected bulk, not a lone splash).
-double surge_front(const ParticleSet<double, 2>& p, double dx, double a) {
-    std::vector<double> xs;
-    for (const auto& x : p.x)
-        if (x[1] < 2 * dx) xs.push_back(x[0]);
-    std::sort(xs.begin(), xs.end());
-    for (std::size_t i = 0; i + 1 < xs.size(); ++i)
-        if (xs[i] > a && xs[i + 1] - xs[i] > 2 * dx) return xs[i];
-    return xs.empty() ? 0.0 : xs.back();
-}
-
-std::vector<std::pair<double, double>> read_reference(const fs::path& file) {
-    std::vector<std::pair<double, double>> rows;
-    std::ifstream in(file);
-    std::string line;
-    while (std::getline(in, line)) {
-        if (line.empty() || line[0] == '#' || line[0] == 'T') continue;
-        const auto comma = line.find(',');
-        rows.emplace_back(std::stod(line.substr(0, comma)), std::stod(line.substr(comma + 1)));
-    }
-    return rows;
-}
-
-double interpolate(const std::vector<std::pair<double, double>>& r, double T) {
-    if (T <= r.front().first) return r.front().second;
-    for (std::size_t i = 1; i < r.size(); ++i)
-        if (T <= r[i].first) {
-            const double s = (T - r[i - 1].first) / (r[i].first - r[i - 1].first);
-            return r[i - 1].second + s * (r[i].second - r[i - 1].second);
-        }
-    return r.back().second;
 }
 
 }  // namespace
@@ -155,29 +102,9 @@ TEST_CASE("projection: Taylor-Green vortex in a closed slip box decays as exp(-2
     SolverSettings s;
     s.cfl = 0.5;
     s.dt_max = 0.02;
-    const double k = M_PI, mu = 50, nu = mu / 1000;  // Re = U L / nu = 20
-    Simulation<double, 2> sim =
-        fluid_scene<2>(Vec<double, 2>(1, 1), 1.0 / 32, Vec<double, 2>(1, 1), s, mu, false, BoundaryMode::slip);
-    auto& p = sim.particles();
-    auto mode = [&](const Vec<double, 2>& x) {
-        return Vec<double, 2>(std::sin(k * x[0]) * std::cos(k * x[1]), -std::cos(k * x[0]) * std::sin(k * x[1]));
-    };
-    for (std::size_t i = 0; i < p.size(); ++i) {
-        const double x = p.x[i][0], y = p.x[i][1];
-        p.v[i] = mode(p.x[i]);
-        // APIC starts with the exact velocity gradient.
-        p.C[i] << k * std::cos(k * x) * std::cos(k * y), -k * std::sin(k * x) * std::sin(k * y),
-            k * std::sin(k * x) * std::sin(k * y), -k * std::cos(k * x) * std::cos(k * y);
-    }
-    sim.refresh_max_speed();
-    auto amplitude = [&] {  // least-squares fit of v_p = A mode(x_p)
-        double num = 0, den = 0;
-        for (std::size_t i = 0; i < p.size(); ++i) {
-            const Vec<double, 2> m = mode(p.x[i]);
-            num += p.v[i].dot(m), den += m.squaredNorm();
-        }
-        return num / den;
-    };
+    const double k = taylor_green_k, mu = 50, nu = mu / 1000;  // Re = U L / nu = 20
+    Simulation<double, 2> sim = taylor_green_scene(1.0 / 32, s, mu);
+    auto amplitude = [&] { return taylor_green_amplitude(sim.particles()); };
     const double A0 = amplitude(), E0 = sim.totals().kinetic_energy;
     const double t_half = std::log(2.0) / (4 * nu * k * k);
     double worst_A = 0, worst_E = 0;

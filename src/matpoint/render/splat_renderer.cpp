@@ -129,7 +129,7 @@ Image render_2d(const Splats& p, const CacheScene& scene, int W, int H, int s) {
         }
     for (std::size_t i = 0; i < p.x.size(); ++i) {
         const double cx = to_px(p.x[i][0]), cy = to_py(p.x[i][1]);
-        const double rp = std::max(scale * p.r[i], 0.6 * s);
+        const double rp = std::max(scale * p.r[i], 0.8 * s);  // at least 0.8 pixels
         if (!std::isfinite(cx) || !std::isfinite(cy)) continue;
         const int xa = std::max(0, int(std::floor(cx - rp))), xb = std::min(c.w - 1, int(std::ceil(cx + rp)));
         const int ya = std::max(0, int(std::floor(cy - rp))), yb = std::min(c.h - 1, int(std::ceil(cy + rp)));

@@ -165,6 +165,13 @@ public:
         return false;
     }
     const MacGrid<T, dim>& mac() const { return m_mac; }
+    /// The stages one step runs, in order, with their variants (the plan, which it builds first when
+    /// no step has run): what `matpoint run` and `validate` report, e.g. "MPM (quadratic, APIC): sort
+    /// by block, P2G with stress, grid update (gravity, slip walls), G2P, particle update (F, J)".
+    std::string stages();
+    /// Grid blocks (MPM) and MAC cells (projection) of the last step.
+    std::size_t active_blocks() const { return m_grid.block_count(); }
+    std::size_t active_cells() const { return m_mac.size(); }
     const ProjectionStats& last_projection() const { return m_projection_last; }
     /// Worst solve since the last call (then reset).
     ProjectionStats take_projection_stats() {

@@ -110,6 +110,28 @@ void Simulation<T, dim>::advance_one_step(T dt) {
 }
 
 template <class T, int dim>
+std::string Simulation<T, dim>::stages() {
+    if (!m_prepared) prepare();
+    const StepPlan<T, dim>& p = m_plan;
+    const char* kernel = p.kernel == KernelType::linear ? "linear" : p.kernel == KernelType::cubic ? "cubic" : "quadratic";
+    std::string transfer = p.transfer == Transfer::pic ? "PIC" : p.transfer == Transfer::apic ? "APIC" : "FLIP";
+    if (p.transfer == Transfer::flip) transfer += " " + format_number(double(p.flip_ratio));
+    std::string walls = std::string(to_string(p.domain.boundary)) + " walls";
+    if (!m_colliders.empty()) walls += ", " + std::to_string(m_colliders.size()) + " collider" + (m_colliders.size() > 1 ? "s" : "");
+    const std::string gravity = p.apply_gravity ? "gravity, " : "";
+    std::string mpm = "MPM (" + std::string(kernel) + ", " + transfer + "): sort by block, P2G with stress, grid update (" +
+                      gravity + walls + "), G2P, particle update (" + (stores_F() ? "F, J" : "J only") + ")";
+    std::string projection = "projection (" + std::string(kernel) + ", " + transfer + "): MAC cells near the fluid, P2G to faces, " +
+                             gravity + (p.viscosity ? "implicit viscosity, " : "") + "pressure projection (" +
+                             (m_solver.ghost_fluid ? "ghost-fluid free surface" : "p = 0 at air cells") + ", " + walls +
+                             ")" + (m_solver.volume_correction > 0 ? ", volume correction" : "") + ", G2P, advection " +
+                             to_string(m_solver.advection);
+    if (p.projection && !p.mixed) return projection;
+    if (p.mixed) return mpm + "; then " + projection + " with the MPM bodies as moving walls";
+    return mpm;
+}
+
+template <class T, int dim>
 void Simulation<T, dim>::check_step(const ParticleCheck& c) {
     if (c.failed >= 0) fail_step(c.failed, c.what);
     if (!m_energy.active) return;

@@ -1,0 +1,116 @@
+#pragma once
+// Projection-fluid scenes and the dam-break measurements shared by tests/step/test_projection.cpp
+// and the verification driver (verify/matpoint_verify.cpp).
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "helpers.h"
+
+namespace matpoint::test {
+
+inline constexpr double g = 9.81;
+
+/// A box of water of the material `material_json` filling [0, fluid_max] of the domain
+/// [0, domain_max], 2^dim particles per cell, gravity -g along the last axis (when `gravity`).
+template <int dim>
+inline Simulation<double, dim> fluid_box(const Vec<double, dim>& domain_max, double dx, const Vec<double, dim>& fluid_max,
+                                         SolverSettings s, const std::string& material_json, bool gravity = true,
+                                         BoundaryMode walls = BoundaryMode::slip) {
+    Domain<double, dim> d;
+    d.max = domain_max;
+    d.boundary = walls;
+    Vec<double, dim> gv = Vec<double, dim>::Zero();
+    if (gravity) gv[dim - 1] = -g;
+    Simulation<double, dim> sim(d, dx, gv, s);
+    const int mat = sim.add_material(test::material_from<dim>(material_json));
+    test::add_body<dim>(sim, "water", mat, test::box<dim>(Vec<double, dim>::Zero(), fluid_max), double(1 << dim),
+                        Vec<double, dim>::Zero());
+    return sim;
+}
+
+/// fluid_box with incompressible_fluid water (1000 kg/m^3) of the given viscosity [Pa s].
+template <int dim>
+inline Simulation<double, dim> fluid_scene(const Vec<double, dim>& domain_max, double dx, const Vec<double, dim>& fluid_max,
+                                           SolverSettings s, double viscosity = 0, bool gravity = true,
+                                           BoundaryMode walls = BoundaryMode::slip) {
+    std::ostringstream m;
+    m << R"({"model": "incompressible_fluid", "density": 1000, "viscosity": )" << viscosity << "}";
+    return fluid_box<dim>(domain_max, dx, fluid_max, s, m.str(), gravity, walls);
+}
+
+/// The Taylor-Green vortex u = sin kx cos ky, v = -cos kx sin ky, k = pi, filling the closed unit
+/// slip box (u.n = 0 and zero shear on the walls: the box holds the exact solution, which decays
+/// as exp(-2 nu k^2 t)); no gravity; APIC's C starts as the exact velocity gradient.
+inline constexpr double taylor_green_k = 3.14159265358979323846;
+inline Vec<double, 2> taylor_green_mode(const Vec<double, 2>& x) {
+    const double k = taylor_green_k;
+    return Vec<double, 2>(std::sin(k * x[0]) * std::cos(k * x[1]), -std::cos(k * x[0]) * std::sin(k * x[1]));
+}
+inline Simulation<double, 2> taylor_green_scene(double dx, const SolverSettings& s, double viscosity) {
+    Simulation<double, 2> sim = fluid_scene<2>(Vec<double, 2>(1, 1), dx, Vec<double, 2>(1, 1), s, viscosity, false,
+                                               BoundaryMode::slip);
+    auto& p = sim.particles();
+    const double k = taylor_green_k;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        const double x = p.x[i][0], y = p.x[i][1];
+        p.v[i] = taylor_green_mode(p.x[i]);
+        p.C[i] << k * std::cos(k * x) * std::cos(k * y), -k * std::sin(k * x) * std::sin(k * y),
+            k * std::sin(k * x) * std::sin(k * y), -k * std::cos(k * x) * std::cos(k * y);
+    }
+    sim.refresh_max_speed();
+    return sim;
+}
+/// Least-squares amplitude A of v_p = A mode(x_p).
+inline double taylor_green_amplitude(const ParticleSet<double, 2>& p) {
+    double num = 0, den = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        const Vec<double, 2> m = taylor_green_mode(p.x[i]);
+        num += p.v[i].dot(m), den += m.squaredNorm();
+    }
+    return num / den;
+}
+
+/// The surge front: the largest x of the liquid on the floor (y < 2 dx) before the first gap of
+/// more than two cells beyond the column's width a (the connected bulk, not a lone splash).
+inline double surge_front(const ParticleSet<double, 2>& p, double dx, double a) {
+    std::vector<double> xs;
+    for (const auto& x : p.x)
+        if (x[1] < 2 * dx) xs.push_back(x[0]);
+    std::sort(xs.begin(), xs.end());
+    for (std::size_t i = 0; i + 1 < xs.size(); ++i)
+        if (xs[i] > a && xs[i + 1] - xs[i] > 2 * dx) return xs[i];
+    return xs.empty() ? 0.0 : xs.back();
+}
+
+/// (T, Z) rows of a ../shared/reference CSV (comment lines start with #, the header with a letter).
+inline std::vector<std::pair<double, double>> read_reference(const std::filesystem::path& file) {
+    std::vector<std::pair<double, double>> rows;
+    std::ifstream in(file);
+    std::string line;
+    while (std::getline(in, line)) {
+        if (line.empty() || line[0] == '#' || std::isalpha(static_cast<unsigned char>(line[0]))) continue;
+        const auto comma = line.find(',');
+        rows.emplace_back(std::stod(line.substr(0, comma)), std::stod(line.substr(comma + 1)));
+    }
+    return rows;
+}
+
+/// Piecewise-linear interpolation of the rows at T (constant beyond the ends).
+inline double interpolate(const std::vector<std::pair<double, double>>& r, double T) {
+    if (T <= r.front().first) return r.front().second;
+    for (std::size_t i = 1; i < r.size(); ++i)
+        if (T <= r[i].first) {
+            const double s = (T - r[i - 1].first) / (r[i].first - r[i - 1].first);
+            return r[i - 1].second + s * (r[i].second - r[i - 1].second);
+        }
+    return r.back().second;
+}
+
+}  // namespace matpoint::test
