@@ -308,7 +308,7 @@ def fastest_text(problem, levels, methods=METHODS):
     return "; ".join(parts)
 
 
-summary = ["## Conclusions", "", "Drawn from the tables above (regenerated with them):", ""]
+summary = ["## Conclusions", "", "Drawn from the tables below (regenerated with them):", ""]
 if by["bar"]:
     summary.append("- Axial bar, fastest to each RMS error: " + fastest_text("bar", [0.1, 0.03, 0.01]) +
                    ". Observed orders: " + ", ".join(f"{LABEL[m]} {slope(by['bar'][m]):.2f}" for m in METHODS) + ".")

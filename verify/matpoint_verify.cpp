@@ -82,6 +82,14 @@ RunInfo info_of(Simulation<double, 2>& sim) {
     return {sim.particles().size(), projection ? sim.active_cells() : sim.active_blocks(), sim.stages()};
 }
 
+/// The solver settings of a method (its transfer and FLIP ratio), the rest default.
+SolverSettings settings_of(const Method& m) {
+    SolverSettings s;
+    s.transfer = m.transfer;
+    s.flip_ratio = m.flip;
+    return s;
+}
+
 void row(const char* problem, const std::string& method, double dx, const RunInfo& info, long steps, double wall,
          double error, const char* metric, const std::string& extra) {
     std::printf("%s,%s,%.6g,%zu,%ld,%.4g,%.6g,%s,%s,%zu,\"%s\"\n", problem, method.c_str(), dx, info.particles, steps, wall,
@@ -97,10 +105,7 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 /// (density 1000 kg/m^3) of Young's modulus E and Poisson ratio nu; `material` gets its index.
 Simulation<double, 2> method_simulation(const Method& m, double dx, BoundaryMode mode, const Vec<double, 2>& lo,
                                         const Vec<double, 2>& hi, double E, double nu, int& material) {
-    SolverSettings s;
-    s.transfer = m.transfer;
-    s.flip_ratio = m.flip;
-    Simulation<double, 2> sim = test::box_simulation<2>(dx, Vec<double, 2>::Zero(), s, mode, lo, hi);
+    Simulation<double, 2> sim = test::box_simulation<2>(dx, Vec<double, 2>::Zero(), settings_of(m), mode, lo, hi);
     material = sim.add_material(test::material_from<2>(R"({"model": "neo_hookean", "density": 1000, "youngs_modulus": )" +
                                                        std::to_string(E) + R"(, "poisson_ratio": )" + std::to_string(nu) +
                                                        "}"));
@@ -366,9 +371,7 @@ void dambreak(bool quick) {
     for (const Method& m : methods) fluids.push_back({std::string("wc_K2e6:") + m.name, 2e6, m});
     for (const Fluid& f : fluids)
         for (double dx : dxs) {
-            SolverSettings s;
-            s.transfer = f.m.transfer;
-            s.flip_ratio = f.m.flip;
+            SolverSettings s = settings_of(f.m);
             const std::string model = f.K > 0 ? R"({"model": "volumetric_fluid", "density": 1000, "bulk_modulus": )" +
                                                     std::to_string(f.K) + "}"
                                               : R"({"model": "incompressible_fluid", "density": 1000})";
@@ -430,9 +433,7 @@ void standing(bool quick) {
     const std::vector<double> dxs = quick ? std::vector<double>{0.05, 0.025} : std::vector<double>{0.05, 0.025, 0.0125};
     for (const Method& m : methods)
         for (double dx : dxs) {
-            SolverSettings s;
-            s.transfer = m.transfer;
-            s.flip_ratio = m.flip;
+            SolverSettings s = settings_of(m);
             s.cfl = 1;
             s.dt_max = period / 200;
             Simulation<double, 2> sim = test::fluid_scene<2>(Vec<double, 2>(L, 0.8), dx, Vec<double, 2>(L, h), s);
@@ -488,9 +489,7 @@ void taylor_green(bool quick) {
                                           : std::vector<double>{1.0 / 16, 1.0 / 32, 1.0 / 64};
     for (const Method& m : methods)
         for (double dx : dxs) {
-            SolverSettings s;
-            s.transfer = m.transfer;
-            s.flip_ratio = m.flip;
+            SolverSettings s = settings_of(m);
             s.cfl = 0.5;
             s.dt_max = 0.02;
             Simulation<double, 2> sim = test::taylor_green_scene(dx, s, mu);
@@ -523,9 +522,7 @@ void stability(bool quick) {
             RunInfo info;
             // A 0.2 m block dropped from 0.1 m onto a separating floor, 0.3 s (past the impact).
             auto stable = [&](double ratio) {
-                SolverSettings s;
-                s.transfer = m.transfer;
-                s.flip_ratio = m.flip;
+                SolverSettings s = settings_of(m);
                 s.fixed_dt = ratio * dt_wave;
                 Simulation<double, 2> sim = test::box_simulation<2>(dx, Vec<double, 2>(0, -9.81), s, BoundaryMode::separate,
                                                                     Vec<double, 2>::Zero(), Vec<double, 2>(0.6, 0.6));

@@ -1,6 +1,7 @@
 // End to end: `matpoint render` and `matpoint export` on a run's folder; their input errors.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <filesystem>
 
 #include "app_helpers.h"
@@ -10,19 +11,9 @@ using namespace matpoint;
 using namespace matpoint::test;
 namespace fs = std::filesystem;
 
-namespace {
-
-const char* two_bodies = R"({
-  "dim": 2, "domain": {"min": [0, 0], "max": [0.5, 0.5]}, "dx": 0.025, "gravity": [0, -9.81],
-  "end_time": 0.1, "frame_rate": 20,
-  "bodies": [{"name": "water", "material": "water_fast", "shape": {"type": "box", "min": [0, 0], "max": [0.2, 0.2]}},
-             {"name": "jelly", "material": "jelly", "shape": {"type": "sphere", "center": [0.35, 0.3], "radius": 0.06}}]
-})";
-
-}  // namespace
 
 TEST_CASE("render and export: pictures, point clouds and the ParaView series of a run", "[app][2d]") {
-    const fs::path scene = write_scene("matpoint_test_output.json", two_bodies);
+    const fs::path scene = write_scene("matpoint_test_output.json", small_scene);
     const fs::path out = fs::temp_directory_path() / "matpoint_test_output_run";
     const fs::path pics = out / "pictures", clouds = out / "ply", vtk = out / "vtk";
     fs::remove_all(out);
@@ -78,7 +69,7 @@ TEST_CASE("render --video: an H.264 file from the frames where ffmpeg is install
         CHECK(err.find("ffmpeg is not installed") != std::string::npos);
         return;
     }
-    const fs::path scene = write_scene("matpoint_test_video.json", two_bodies);
+    const fs::path scene = write_scene("matpoint_test_video.json", small_scene);
     const fs::path out = fs::temp_directory_path() / "matpoint_test_video_run";
     fs::remove_all(out);
     REQUIRE(run_matpoint("run " + scene.string() + " --out " + out.string() + " --quiet") == 0);

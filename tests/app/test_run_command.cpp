@@ -57,12 +57,7 @@ int wait_exit(pid_t pid) {
     return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
-const char* small_scene = R"({
-  "dim": 2, "domain": {"min": [0, 0], "max": [0.5, 0.5]}, "dx": 0.025, "gravity": [0, -9.81],
-  "end_time": 0.1, "frame_rate": 20,
-  "bodies": [{"name": "water", "material": "water_fast", "shape": {"type": "box", "min": [0, 0], "max": [0.2, 0.2]}},
-             {"name": "jelly", "material": "jelly", "shape": {"type": "sphere", "center": [0.35, 0.3], "radius": 0.06}}]
-})";
+
 
 }  // namespace
 
