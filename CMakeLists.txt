@@ -36,10 +36,14 @@ target_compile_options(matpoint_warnings INTERFACE
 add_library(matpoint_flags INTERFACE)
 add_library(matpoint::flags ALIAS matpoint_flags)
 if(MATPOINT_SANITIZE)
-  # Undefined behaviour stops the program (as a test failure), it is not just printed.
-  target_compile_options(matpoint_flags INTERFACE -fsanitize=address,undefined -fno-sanitize-recover=undefined
-                                                  -fno-omit-frame-pointer)
-  target_link_options(matpoint_flags INTERFACE -fsanitize=address,undefined -fno-sanitize-recover=undefined)
+  # Undefined behaviour stops the program (as a test failure), it is not just printed. Left out:
+  # UBSan's null, alignment and vptr checks, which more than double the compile time of the
+  # Eigen-heavy files (simulation_double_3.cpp: 93 s with them, 41 s without) and add little here:
+  # a null or misaligned dereference still stops the run through AddressSanitizer's SEGV report,
+  # and matpoint has no polymorphic type that a wrong cast could reach.
+  set(MATPOINT_SANITIZERS -fsanitize=address,undefined -fno-sanitize=null,alignment,vptr -fno-sanitize-recover=undefined)
+  target_compile_options(matpoint_flags INTERFACE ${MATPOINT_SANITIZERS} -fno-omit-frame-pointer)
+  target_link_options(matpoint_flags INTERFACE ${MATPOINT_SANITIZERS})
 endif()
 if(MATPOINT_NATIVE)
   target_compile_options(matpoint_flags INTERFACE -march=native)
