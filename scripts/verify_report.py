@@ -332,11 +332,10 @@ if by["standing"]:
     for d in dxs:
         ratios = [r["extras"]["period_ratio"] for m in METHODS for r in by["standing"][m] if r["dx"] == d]
         per_dx.append(f"dx = {d:g}: {min(ratios):.3f} to {max(ratios):.3f}")
-    summary.append("- Standing wave, measured period / exact per resolution: " + "; ".join(per_dx) + ". The finest "
-                   "resolution oscillates faster for every transfer, which no discretisation error explains (it grows "
-                   "with refinement). Open defect of the projection's free surface at fine resolution: switching the "
-                   "volume correction off, dt / 3 and a pressure tolerance of 1e-9 each change it by under 1% "
-                   "(checked by hand at dx = 0.0125, APIC).")
+    summary.append("- Standing wave, measured period / exact per resolution: " + "; ".join(per_dx) + ". Surface "
+                   "cells whose centre lies above the estimated surface count as air for the pressure (p = 0 at "
+                   "the surface between the two centres); taken as fluid they put p = 0 above the real surface and "
+                   "made the wave 12-13% fast whenever its amplitude was 0.3-0.5 cells.")
 if by["stability"]:
     ratios = [r["error"] for m in METHODS for r in by["stability"][m]]
     summary.append(f"- Stability: every transfer survives a fixed dt of {min(ratios):.2g} to {max(ratios):.2g} "

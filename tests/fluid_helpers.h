@@ -77,6 +77,66 @@ inline double taylor_green_amplitude(const ParticleSet<double, 2>& p) {
     return num / den;
 }
 
+/// Linear standing wave in a tank [0, L] of depth h, first mode eta = A cos(kx), k = pi / L, of
+/// projection water, started flat at the instant its surface rises at x = 0 (eta(0, t) = A sin(omega
+/// t)): the velocity field of the potential (A omega / k) cosh(ky) / sinh(kh) cos(kx), and APIC's C
+/// its gradient [Lamb 1932, art. 228]; omega^2 = g k tanh(k h).
+inline double standing_wave_omega(double L, double h) {
+    const double k = taylor_green_k / L;
+    return std::sqrt(g * k * std::tanh(k * h));
+}
+inline Simulation<double, 2> standing_wave_scene(double L, double h, double A, double dx, const SolverSettings& s) {
+    Simulation<double, 2> sim = fluid_scene<2>(Vec<double, 2>(L, 1.6 * h), dx, Vec<double, 2>(L, h), s);
+    auto& p = sim.particles();
+    const double k = taylor_green_k / L, omega = standing_wave_omega(L, h), q = A * omega / std::sinh(k * h);
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        const double x = p.x[i][0], y = p.x[i][1];
+        p.v[i] = Vec<double, 2>(-q * std::cosh(k * y) * std::sin(k * x), q * std::sinh(k * y) * std::cos(k * x));
+        p.C[i] << -q * k * std::cosh(k * y) * std::cos(k * x), -q * k * std::sinh(k * y) * std::sin(k * x),
+            -q * k * std::sinh(k * y) * std::sin(k * x), q * k * std::cosh(k * y) * std::cos(k * x);
+    }
+    sim.refresh_max_speed();
+    return sim;
+}
+/// The wave's signal: the mean height of the left quarter of the tank minus that of the right
+/// quarter (the mode is antisymmetric about L/2).
+inline double standing_wave_signal(const ParticleSet<double, 2>& p, double L) {
+    double l = 0, r = 0;
+    int nl = 0, nr = 0;
+    for (const auto& x : p.x) {
+        if (x[0] < L / 4) l += x[1], ++nl;
+        if (x[0] > 3 * L / 4) r += x[1], ++nr;
+    }
+    return l / nl - r / nr;
+}
+
+/// Runs a standing wave for `periods` exact periods, sampling its signal 40 times a period:
+/// the measured period (from the first and last zero crossings, half a period apart) and the
+/// last period's peak over the first's.
+struct WavePeriod {
+    double period = std::nan("");
+    double amplitude_ratio = std::nan("");
+};
+inline WavePeriod measure_standing_wave(Simulation<double, 2>& sim, double L, double exact_period, int periods) {
+    const double s0 = standing_wave_signal(sim.particles(), L);
+    std::vector<double> crossings;
+    double prev = 0, prev_t = 0, peak_first = 0, peak_last = 0;
+    const int per = 40;
+    for (int n = 1; n <= per * periods; ++n) {
+        const double t = exact_period * n / per;
+        sim.advance_to(t);
+        const double v = standing_wave_signal(sim.particles(), L) - s0;
+        if (n > 1 && (prev > 0) != (v > 0)) crossings.push_back(prev_t + (t - prev_t) * prev / (prev - v));
+        if (n <= per) peak_first = std::max(peak_first, std::abs(v));
+        if (n > per * (periods - 1)) peak_last = std::max(peak_last, std::abs(v));
+        prev = v, prev_t = t;
+    }
+    WavePeriod w;
+    if (crossings.size() >= 2) w.period = 2 * (crossings.back() - crossings.front()) / double(crossings.size() - 1);
+    w.amplitude_ratio = peak_last / peak_first;
+    return w;
+}
+
 /// The surge front: the largest x of the liquid on the floor (y < 2 dx) before the first gap of
 /// more than two cells beyond the column's width a (the connected bulk, not a lone splash).
 inline double surge_front(const ParticleSet<double, 2>& p, double dx, double a) {

@@ -428,57 +428,21 @@ void dambreak(bool quick) {
 
 // ---- standing wave ----------------------------------------------------------------------------
 void standing(bool quick) {
-    const double L = 1, h = 0.5, A = 0.005, g = test::g;
-    const double k = std::numbers::pi / L, omega = std::sqrt(g * k * std::tanh(k * h)), period = 2 * std::numbers::pi / omega;
+    const double L = 1, h = 0.5, A = 0.005;
+    const double omega = test::standing_wave_omega(L, h), period = 2 * std::numbers::pi / omega;
     const std::vector<double> dxs = quick ? std::vector<double>{0.05, 0.025} : std::vector<double>{0.05, 0.025, 0.0125};
     for (const Method& m : methods)
         for (double dx : dxs) {
             SolverSettings s = settings_of(m);
             s.cfl = 1;
             s.dt_max = period / 200;
-            Simulation<double, 2> sim = test::fluid_scene<2>(Vec<double, 2>(L, 0.8), dx, Vec<double, 2>(L, h), s);
-            auto& p = sim.particles();
-            // Velocity potential phi = (A omega / k) cosh(k y) / sinh(k h) cos(k x) at the instant the
-            // surface is flat and rising at x = 0: eta(0, t) = A sin(omega t).
-            for (std::size_t i = 0; i < p.size(); ++i) {
-                const double x = p.x[i][0], y = p.x[i][1], q = A * omega / std::sinh(k * h);
-                p.v[i] = Vec<double, 2>(-q * std::cosh(k * y) * std::sin(k * x), q * std::sinh(k * y) * std::cos(k * x));
-                p.C[i] << -q * k * std::cosh(k * y) * std::cos(k * x), -q * k * std::sinh(k * y) * std::sin(k * x),
-                    -q * k * std::sinh(k * y) * std::sin(k * x), q * k * std::cosh(k * y) * std::cos(k * x);
-            }
-            sim.refresh_max_speed();
-            // Signal: mean height of the left quarter minus that of the right quarter (the mode is
-            // antisymmetric about x = L/2); its zero crossings are half a period apart.
-            auto signal = [&] {
-                double l = 0, r = 0;
-                int nl = 0, nr = 0;
-                for (const auto& x : p.x) {
-                    if (x[0] < L / 4) l += x[1], ++nl;
-                    if (x[0] > 3 * L / 4) r += x[1], ++nr;
-                }
-                return l / nl - r / nr;
-            };
-            const double s0 = signal();
-            std::vector<double> crossings;
-            double prev = s0, prev_t = 0, peak_first = 0, peak_last = 0;
-            const int samples_per_period = 40, periods = 3;
+            Simulation<double, 2> sim = test::standing_wave_scene(L, h, A, dx, s);
             const auto t0 = std::chrono::steady_clock::now();
-            for (int n = 1; n <= samples_per_period * periods; ++n) {
-                const double t = period * n / samples_per_period;
-                sim.advance_to(t);
-                const double v = signal() - s0;
-                if (n > 1 && (prev > 0) != (v > 0)) crossings.push_back(prev_t + (t - prev_t) * prev / (prev - v));
-                if (n <= samples_per_period) peak_first = std::max(peak_first, std::abs(v));
-                if (n > samples_per_period * (periods - 1)) peak_last = std::max(peak_last, std::abs(v));
-                prev = v, prev_t = t;
-            }
-            const double wall = seconds_since(t0);
-            double measured = std::nan("");
-            if (crossings.size() >= 2)
-                measured = 2 * (crossings.back() - crossings.front()) / double(crossings.size() - 1);
+            const test::WavePeriod w = test::measure_standing_wave(sim, L, period, 3);
+            const double wall = seconds_since(t0), measured = w.period;
             row("standing", m.name, dx, info_of(sim), sim.step_index(), wall, std::abs(measured / period - 1),
                 "period_rel", "period_ratio=" + std::to_string(measured / period) +
-                                  ";amplitude_ratio=" + std::to_string(peak_last / peak_first));
+                                  ";amplitude_ratio=" + std::to_string(w.amplitude_ratio));
         }
 }
 

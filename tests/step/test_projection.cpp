@@ -123,6 +123,23 @@ TEST_CASE("projection: Taylor-Green vortex in a closed slip box decays as exp(-2
               << "%, energy error " << 100 * worst_E << "% up to t = " << t_half << " s\n";
 }
 
+TEST_CASE("projection: a standing wave whose surface crosses a cell face keeps its period "
+          "omega^2 = g k tanh(k h) within 2% [Lamb 1932, art. 228]",
+          "[projection][2d]") {
+    // L = 1 m, h = 0.5 m, A = 0.4 dx (dx = 0.05 m): the top particle layer rises into the empty cell
+    // row above the flat surface every period. With those cells taken as fluid (p = 0 at 0.1 cell
+    // above their centres) the wave ran 13% fast; demoted to air (demote_surface_cells) the period
+    // is off by 0.9% (1.3-2% at the smaller amplitudes that stay in one row; 12.9% before).
+    SolverSettings s;
+    s.cfl = 1;
+    const double L = 1, h = 0.5, dx = 0.05, period = 2 * M_PI / standing_wave_omega(L, h);
+    s.dt_max = period / 200;
+    Simulation<double, 2> sim = standing_wave_scene(L, h, 0.4 * dx, dx, s);
+    const WavePeriod w = measure_standing_wave(sim, L, period, 3);
+    std::cout << "standing wave (A = 0.4 dx, APIC): period / exact " << w.period / period << "\n";
+    CHECK(std::abs(w.period / period - 1) < 0.02);
+}
+
 TEST_CASE("projection: 2D dam break front follows Martin & Moyce (1952, n^2 = 2) within 10% for T in [0.5, 2.5]",
           "[long][projection][2d]") {
     const fs::path ref_file = fs::path(MATPOINT_SOURCE_DIR) / ".." / "shared" / "reference" /

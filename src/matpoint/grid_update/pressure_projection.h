@@ -32,11 +32,41 @@ struct SolveReport {
     bool converged = true;
 };
 
-/// Ghost-fluid fraction theta in [0.1, 1] of fluid cell i (1 without a surface estimate).
+/// Ghost-fluid fraction theta in [0.1, 1] across the face from fluid cell i to its air neighbour j
+/// (j < 0: outside the active cells): the distance [cells] from i's centre to the free surface,
+/// p = 0 there. surface[i] is that distance for a fluid cell; an air cell demoted from fluid
+/// (demote_surface_cells: the surface lies below its centre) keeps its own distance s < 0, and the
+/// surface is then 1 + s cells from i. 1 without a surface estimate (p = 0 at the air centre).
 template <class T>
-double surface_theta(const std::vector<T>& surface, std::size_t i) {
+double surface_theta(const std::vector<T>& surface, std::size_t i, std::int32_t j) {
     if (surface.empty()) return 1.0;
+    if (j >= 0 && surface[std::size_t(j)] < T(0)) return std::clamp(1.0 + double(surface[std::size_t(j)]), 0.1, 1.0);
     return std::clamp(double(surface[i]), 0.1, 1.0);
+}
+
+/// Surface cells (fluid, next to air) whose centre lies above the free surface, s < 0 [cells]:
+/// they hold only the top layer of particles, and taking them as fluid would put p = 0 at
+/// theta = 0.1 above their centre, up to 0.6 cells above the real surface, each time the surface
+/// rises past a cell face (a 13% fast standing wave where its amplitude is 0.3-0.5 cells). They
+/// become air and keep s, so that their fluid neighbours see p = 0 at 1 + s cells
+/// [Enright, Nguyen, Gibou & Fedkiw 2003]. Faces are reclassified. Returns how many were demoted.
+template <class T, int dim>
+std::size_t demote_surface_cells(MacGrid<T, dim>& mac, std::vector<T>& surface) {
+    std::vector<std::size_t> demote;
+    for (std::size_t i = 0; i < mac.size(); ++i) {
+        if (mac.label[i] != CellLabel::fluid || !(surface[i] < T(0))) continue;
+        bool next_to_air = false;
+        for (int a = 0; a < dim && !next_to_air; ++a)
+            for (int side = 0; side < 2; ++side) {
+                IVec<dim> g = mac.coords(i);
+                g[a] += side ? 1 : -1;
+                if (mac.label_or_default(mac.neighbour(i, a, side), g) == CellLabel::air) next_to_air = true;
+            }
+        if (next_to_air) demote.push_back(i);
+    }
+    for (std::size_t i : demote) mac.label[i] = CellLabel::air;  // surface[i] < 0 stays: the marker
+    if (!demote.empty()) mac.classify_faces();
+    return demote.size();
 }
 
 /// The fluid-cell Poisson matrix: unknown k <-> cell index, the unknown neighbours of each
@@ -108,7 +138,7 @@ PoissonSystem poisson_system(const MacGrid<T, dim>& mac, const std::vector<T>& s
                     P.diag[k] += 1.0;
                     P.neighbours[k * std::size_t(P.width) + std::size_t(2 * a + s)] = P.unknown[std::size_t(j)];
                 } else {
-                    P.diag[k] += 1.0 / surface_theta(surface, i);
+                    P.diag[k] += 1.0 / surface_theta(surface, i, j);
                     air_neighbour[k] = 1;
                 }
             }
@@ -285,8 +315,8 @@ std::array<std::vector<T>, dim> pressure_face_change(const MacGrid<T, dim>& mac,
             const bool hi_fluid = mac.label[i] == CellLabel::fluid;
             const bool lo_fluid = lo >= 0 && mac.label[std::size_t(lo)] == CellLabel::fluid;
             double q_hi = q_of(std::int32_t(i)), q_lo = q_of(lo);
-            if (hi_fluid && !lo_fluid) q_lo = q_hi * (1.0 - 1.0 / surface_theta(surface, i));
-            if (lo_fluid && !hi_fluid) q_hi = q_lo * (1.0 - 1.0 / surface_theta(surface, std::size_t(lo)));
+            if (hi_fluid && !lo_fluid) q_lo = q_hi * (1.0 - 1.0 / surface_theta(surface, i, lo));
+            if (lo_fluid && !hi_fluid) q_hi = q_lo * (1.0 - 1.0 / surface_theta(surface, std::size_t(lo), std::int32_t(i)));
             du[a][i] = T(-(q_hi - q_lo));
         }
     }

@@ -364,7 +364,10 @@ ParticleCheck Simulation<T, dim>::project_fluid(T dt) {
             }
             std::vector<T> surface, rho;
             if (m_solver.volume_correction > 0 || m_solver.ghost_fluid) rho = cell_densities(m_mac, p, fluid);
-            if (m_solver.ghost_fluid) surface = surface_distances(m_mac, rho, m_fluid_density);
+            if (m_solver.ghost_fluid) {
+                surface = surface_distances(m_mac, rho, m_fluid_density);
+                demote_surface_cells(m_mac, surface);
+            }
             const PoissonSystem poisson = poisson_system(m_mac, surface);  // for both solves
             const SolveReport r = project_pressure(m_mac, poisson, m_fluid_density, dt, m_solver.pressure_tolerance,
                                                    m_solver.pressure_max_iterations, surface);
