@@ -274,12 +274,10 @@ int run_loaded(LoadedScene<dim, T>& scene, const RunOptions& o, const fs::path& 
     std::printf("matpoint: wrote %d frames of %zu particles to %s (particles.h5, particles.xdmf, stats.csv); "
                 "%ld steps in %.2f s, %.3g particle-steps/s\n",
                 frames + 1, sim.particles().size(), out.string().c_str(), total_steps, total_wall, rate);
-    const bool projection_only = sim.plan().projection && !sim.plan().mixed;
-    std::printf("  stages: %s\n  active at the end: %s\n", sim.stages().c_str(),
-                projection_only ? (std::to_string(sim.active_cells()) + " MAC cells").c_str()
-                : sim.plan().mixed
-                    ? (std::to_string(sim.active_blocks()) + " grid blocks, " + std::to_string(sim.active_cells()) + " MAC cells").c_str()
-                    : (std::to_string(sim.active_blocks()) + " grid blocks").c_str());
+    std::string active = std::to_string(sim.active_blocks()) + " grid blocks";
+    if (sim.plan().projection && !sim.plan().mixed) active = std::to_string(sim.active_cells()) + " MAC cells";
+    else if (sim.plan().mixed) active += ", " + std::to_string(sim.active_cells()) + " MAC cells";
+    std::printf("  stages: %s\n  active at the end: %s\n", sim.stages().c_str(), active.c_str());
     return 0;
 }
 

@@ -80,7 +80,7 @@ SurfaceSummary write_surface(const FrameData& f, const CacheScene& scene, const 
     for (std::size_t k = 0; k < rows.size(); ++k) {
         const std::size_t i = rows[k];
         const int m = f.material[i];
-        const double density = scene.materials[std::size_t(m)].density;
+        const double density = m >= 0 && std::size_t(m) < scene.materials.size() ? scene.materials[std::size_t(m)].density : 0.0;
         volume[k] = density > 0 ? f.mass[i] / density : std::pow(0.5 * scene.dx, 3);
         spacing_sum += std::cbrt(volume[k]);
     }

@@ -33,17 +33,25 @@ ParticleCacheWriter::ParticleCacheWriter(const std::string& dir, int dim, double
                                          const std::vector<std::string>& body_names)
     : m_dir(dir), m_path((std::filesystem::path(dir) / "particles.h5").string()), m_dim(dim) {
     H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors become IoError, not stderr noise
-    H5Handle file(H5Fcreate(m_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
-    if (file < 0) throw IoError(m_path + ": cannot create file");
-    write_scalar_attribute(file, "dim", H5T_NATIVE_INT, dim, m_path);
-    write_scalar_attribute(file, "dx", H5T_NATIVE_DOUBLE, dx, m_path);
-    write_string_attribute(file, "format", "matpoint-particles-1", m_path);
-    write_string_attribute(file, "scene", scene_json, m_path);
-    write_string_array_attribute(file, "materials", material_names, m_path);
-    write_string_array_attribute(file, "bodies", body_names, m_path);
-    H5Handle frames(H5Gcreate2(file, "frames", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
-    if (frames < 0) throw IoError(m_path + ": cannot create /frames");
-    check(H5Fflush(file, H5F_SCOPE_GLOBAL), m_path + ": cannot flush");
+    // Created under a temporary name and renamed once complete: a kill while the file is being
+    // set up leaves no particles.h5 at all rather than one HDF5 cannot open.
+    const std::string tmp = m_path + ".tmp";
+    {
+        H5Handle file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
+        if (file < 0) throw IoError(m_path + ": cannot create file");
+        write_scalar_attribute(file, "dim", H5T_NATIVE_INT, dim, m_path);
+        write_scalar_attribute(file, "dx", H5T_NATIVE_DOUBLE, dx, m_path);
+        write_string_attribute(file, "format", "matpoint-particles-1", m_path);
+        write_string_attribute(file, "scene", scene_json, m_path);
+        write_string_array_attribute(file, "materials", material_names, m_path);
+        write_string_array_attribute(file, "bodies", body_names, m_path);
+        H5Handle frames(H5Gcreate2(file, "frames", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+        if (frames < 0) throw IoError(m_path + ": cannot create /frames");
+        check(H5Fflush(file, H5F_SCOPE_GLOBAL), m_path + ": cannot flush");
+    }
+    std::error_code ec;
+    std::filesystem::rename(tmp, m_path, ec);
+    if (ec) throw IoError(m_path + ": cannot create: " + ec.message());
 }
 
 ParticleCacheWriter::ParticleCacheWriter(const std::string& dir, int dim, int keep)
