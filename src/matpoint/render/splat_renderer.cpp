@@ -421,11 +421,13 @@ std::array<std::uint8_t, 3> background_color(int y, int h, int dim) {
 }
 
 Image render_frame(const FrameData& f, const CacheScene& scene, const RenderSettings& s) {
-    if (s.width < 8 || s.height < 8 || s.width > 16384 || s.height > 16384)
-        throw InputError("--size: expected WxH between 8 and 16384, got " + std::to_string(s.width) + "x" +
+    if (s.width < 8 || s.height < 8 || s.width > 8192 || s.height > 8192)
+        throw InputError("--size: expected WxH between 8 and 8192, got " + std::to_string(s.width) + "x" +
                          std::to_string(s.height));
     const Splats p = make_splats(f, scene, s);
-    const int sup = std::clamp(s.supersample, 1, 4);
+    // Supersampling while the canvas stays under 32 M samples (16 bytes each: colour and depth).
+    int sup = std::clamp(s.supersample, 1, 4);
+    while (sup > 1 && double(s.width) * s.height * sup * sup > 32e6) --sup;
     if (f.dim == 2) return render_2d(p, scene, s.width, s.height, sup);
     RenderSettings t = s;
     t.supersample = sup;

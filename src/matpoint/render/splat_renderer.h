@@ -39,7 +39,7 @@ struct RenderSettings {
     int width = 960, height = 540;
     ColorBy color_by = ColorBy::material;
     CameraSpec camera;
-    int supersample = 2;  ///< s x s samples per pixel (box filter)
+    int supersample = 2;  ///< s x s samples per pixel (box filter), fewer where the canvas would pass 32 M samples
     /// The value range mapped onto the colour map for speed [m/s] and J; the caller fixes it for a
     /// whole sequence so that colours mean the same in every frame.
     double range_lo = 0, range_hi = 1;
