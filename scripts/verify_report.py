@@ -288,7 +288,7 @@ if by["stability"]:
            "",
            "![stability map](stability_map.png)",
            "",
-           "| method | E [Pa] | largest stable dt / (dx / c) | steps (all runs) | wall [s] |", "|---|---|---|---|---|"]
+           "| method | E [Pa] | largest stable dt / (dx / c) | steps (the stable runs) | wall [s] (all runs) |", "|---|---|---|---|---|"]
     for m in METHODS:
         for r in sorted(by["stability"][m], key=lambda r: r["extras"]["E"]):
             md.append(f"| {LABEL[m]} | {r['extras']['E']:.0e} | {r['error']:.3g} | {r['steps']} | "

@@ -283,7 +283,7 @@ void column(bool quick) {
 
 // ---- elastic wave speed -----------------------------------------------------------------------
 void wave(bool quick) {
-    const double E = 1e5, rho = 1000, v0 = 0.01, x0 = 0.6, w = 0.08;
+    const double E = 1e5, rho = 1000, v0 = 0.01, x0 = 0.6, w = 0.08, probe = 1.0;  // probe: metres downstream
     const std::vector<double> dxs = quick ? std::vector<double>{0.02, 0.01} : std::vector<double>{0.02, 0.01, 0.005};
     struct Case {
         const char* name;
@@ -334,14 +334,14 @@ void wave(bool quick) {
                 double sxy = 0, sxx = 0;
                 for (std::size_t k = 0; k < ts.size(); ++k) sxy += (ts[k] - mt) * (xs[k] - mx), sxx += (ts[k] - mt) * (ts[k] - mt);
                 const double c_measured = sxy / sxx;
-                // Arrival at x0 + 1 m: the sampled centroid crossing, interpolated.
+                // Arrival at the probe: the sampled centroid crossing, interpolated.
                 double arrival = std::nan("");
                 for (std::size_t k = 1; k < ts.size(); ++k)
-                    if (xs[k - 1] < x0 + 1 && xs[k] >= x0 + 1)
-                        arrival = ts[k - 1] + (ts[k] - ts[k - 1]) * (x0 + 1 - xs[k - 1]) / (xs[k] - xs[k - 1]);
+                    if (xs[k - 1] < x0 + probe && xs[k] >= x0 + probe)
+                        arrival = ts[k - 1] + (ts[k] - ts[k - 1]) * (x0 + probe - xs[k - 1]) / (xs[k] - xs[k - 1]);
                 row("wave", std::string(cs.name) + ":" + m.name, dx, info_of(sim), sim.step_index(), wall,
                     std::abs(c_measured / c - 1), "wave_speed_rel",
-                    "arrival_error=" + std::to_string(arrival * c / 1.0 - 1));
+                    "arrival_error=" + std::to_string(arrival * c / probe - 1));
             }
 }
 

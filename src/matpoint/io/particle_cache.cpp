@@ -12,6 +12,7 @@
 
 #include "matpoint/core/errors.h"
 #include "matpoint/core/format.h"
+#include "matpoint/io/cache_scene.h"
 #include "matpoint/io/hdf5_util.h"
 
 namespace matpoint {
@@ -224,33 +225,30 @@ FrameData read_frame(const std::string& h5_path, int index) {
 namespace matpoint {
 
 CacheInfo read_cache_info(const std::string& h5_path) {
+    // The root attributes as the render/export tools read them; of the frames only their size and
+    // times (no particle data is read).
+    const CacheScene scene = read_cache_scene(h5_path);
     CacheInfo c;
-    c.frames = frame_count(h5_path);
-    if (c.frames == 0) throw IoError(h5_path + ": no frames");
-    const FrameData first = read_frame(h5_path, 0), last = read_frame(h5_path, c.frames - 1);
-    c.dim = first.dim;
-    c.particles = first.n;
-    c.t_first = first.time;
-    c.t_last = last.time;
+    c.frames = scene.frames;
+    c.dim = scene.dim;
+    c.dx = scene.dx;
+    for (const CacheMaterial& m : scene.materials) c.materials.push_back(m.name);
     H5Handle file(H5Fopen(h5_path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
     if (file < 0) throw IoError(h5_path + ": cannot open");
     {
-        H5Handle a(H5Aopen(file, "dx", H5P_DEFAULT), H5Aclose);
-        if (a >= 0) H5Aread(a, H5T_NATIVE_DOUBLE, &c.dx);
+        H5Handle last(H5Gopen2(file, frame_name(c.frames - 1).c_str(), H5P_DEFAULT), H5Gclose);
+        c.t_last = read_scalar_attribute<double>(last, "time", H5T_NATIVE_DOUBLE, h5_path);
     }
-    c.materials = read_string_array_attribute(file, "materials", h5_path);
-    c.bodies = read_string_array_attribute(file, "bodies", h5_path);
-    c.scene = H5Aexists(file, "scene") > 0 ? read_string_attribute(file, "scene", h5_path) : std::string();
-    H5Handle g(H5Gopen2(file, "/frames/000000", H5P_DEFAULT), H5Gclose);
-    if (g >= 0) {
-        H5G_info_t info;
-        if (H5Gget_info(g, &info) >= 0)
-            for (hsize_t k = 0; k < info.nlinks; ++k) {
-                char name[256];
-                if (H5Lget_name_by_idx(g, ".", H5_INDEX_NAME, H5_ITER_INC, k, name, sizeof name, H5P_DEFAULT) > 0)
-                    c.datasets += (c.datasets.empty() ? "" : ", ") + std::string(name);
-            }
-    }
+    H5Handle g(H5Gopen2(file, frame_name(0).c_str(), H5P_DEFAULT), H5Gclose);
+    c.t_first = read_scalar_attribute<double>(g, "time", H5T_NATIVE_DOUBLE, h5_path);
+    c.particles = dataset_size(g, "mass", h5_path);
+    H5G_info_t info;
+    if (H5Gget_info(g, &info) >= 0)
+        for (hsize_t k = 0; k < info.nlinks; ++k) {
+            char name[256];
+            if (H5Lget_name_by_idx(g, ".", H5_INDEX_NAME, H5_ITER_INC, k, name, sizeof name, H5P_DEFAULT) > 0)
+                c.datasets += (c.datasets.empty() ? "" : ", ") + std::string(name);
+        }
     return c;
 }
 

@@ -88,8 +88,7 @@ struct CacheInfo {
     int dim = 0, frames = 0;
     std::size_t particles = 0;
     double dx = 0, t_first = 0, t_last = 0;
-    std::vector<std::string> materials, bodies;
-    std::string scene;     ///< the resolved scene (JSON text), empty if absent
+    std::vector<std::string> materials;
     std::string datasets;  ///< names of the datasets of the first frame, comma separated
 };
 CacheInfo read_cache_info(const std::string& h5_path);
