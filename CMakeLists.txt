@@ -31,7 +31,10 @@ find_package(OpenVDB REQUIRED)
 add_library(matpoint_warnings INTERFACE)
 add_library(matpoint::warnings ALIAS matpoint_warnings)
 target_compile_options(matpoint_warnings INTERFACE
-  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter>)
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter>
+  # core/pack4.h's 32-byte double packs: GCC notes that passing them by value would change the
+  # ABI with AVX on; they only pass between inline functions of one build.
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wno-psabi>)
 
 add_library(matpoint_flags INTERFACE)
 add_library(matpoint::flags ALIAS matpoint_flags)

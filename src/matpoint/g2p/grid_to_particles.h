@@ -11,6 +11,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include "matpoint/core/pack4.h"
 #include "matpoint/grid/sparse_grid.h"
 #include "matpoint/kernels/bspline.h"
 #include "matpoint/particles/particle_set.h"
@@ -31,62 +32,96 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& p
     constexpr int WS = window_size<Kernel, dim>();
     constexpr int W = window_width<Kernel>();
     constexpr int S = Kernel::support;
+    using P4 = Pack4<T>;
+    // A window node's velocity as a pack: in 2D (v, v), so that one multiply-add per node sums
+    // w v in the first lane pair and a w v in the second; in 3D (v, 0).
+    auto node_pack = [](const Vec<T, dim>& u) {
+        if constexpr (dim == 2)
+            return pack_twice<T>(u);
+        else
+            return pack<T, dim>(u);
+    };
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks.size()), [&](const tbb::blocked_range<std::size_t>& range) {
         // The block's window of node velocities (and their change, for FLIP), gathered once.
-        std::array<Vec<T, dim>, WS> wv;
-        std::array<Vec<T, dim>, flip ? WS : 1> wdv;
+        std::array<P4, WS> wv;
+        std::array<P4, flip ? WS : 1> wdv;
         for (std::size_t pb = range.begin(); pb != range.end(); ++pb) {
             grid.template for_each_window_node<Kernel>(pb, [&](int l, std::size_t n) {
-                wv[l] = v[n];
-                if constexpr (flip) wdv[l] = v[n] - v_old[n];
+                wv[l] = node_pack(v[n]);
+                if constexpr (flip) wdv[l] = pack<T, dim>(Vec<T, dim>(v[n] - v_old[n]));
             });
             for (std::uint32_t i = blocks[pb].begin; i < blocks[pb].end; ++i) {
                 if (!skip.empty() && skip[std::size_t(p.material[i])]) continue;  // projection fluid
                 const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
-                Vec<T, dim> v_pic = Vec<T, dim>::Zero();
-                Vec<T, dim> dv = Vec<T, dim>::Zero();
-                Mat<T, dim> C = Mat<T, dim>::Zero();
+                Vec<T, dim> v_pic, dv = Vec<T, dim>::Zero();
+                Mat<T, dim> C;
                 if constexpr (Kernel::mls) {
                     // Separable sums over the rows of the stencil (x fastest): with integer offsets o,
                     // B = sum w v o^T, and sum w v (x_i - x_p)^T / dx = B - v_pic frac^T.
                     const int base = grid.window_index(pb, s);
-                    auto row = [&](int l, T wr) {
-                        Vec<T, dim> rv = s.w[0][0] * wv[l], rvi = Vec<T, dim>::Zero();
-                        if constexpr (flip) dv += (wr * s.w[0][0]) * wdv[l];
-                        for (int a = 1; a < S; ++a) {
-                            const Vec<T, dim> t = s.w[0][a] * wv[l + a];
-                            rv += t;
-                            rvi += T(a) * t;
-                            if constexpr (flip) dv += (wr * s.w[0][a]) * wdv[l + a];
-                        }
-                        return std::pair<Vec<T, dim>, Vec<T, dim>>(wr * rv, wr * rvi);
-                    };
+                    P4 dvs{};
                     if constexpr (dim == 2) {
-                        for (int j = 0; j < S; ++j) {
-                            const auto [rv, rvi] = row(base + j * W, s.w[1][j]);
-                            v_pic += rv;
-                            C.col(0) += rvi;
-                            C.col(1) += T(j) * rv;
+                        std::array<P4, S> wx;  // (w_a, w_a, a w_a, a w_a)
+                        for (int c = 0; c < S; ++c) {
+                            const T w = s.w[0][c];
+                            wx[c] = P4{w, w, T(c) * w, T(c) * w};
                         }
+                        P4 sum0{}, sum1{};  // (sum w v, sum w o_x v), (sum w o_y v, -)
+                        for (int j = 0; j < S; ++j) {
+                            const int l = base + j * W;
+                            P4 acc = wx[0] * wv[l];
+                            for (int c = 1; c < S; ++c) acc += wx[c] * wv[l + c];
+                            const T wr = s.w[1][j];
+                            sum0 += wr * acc;
+                            sum1 += (T(j) * wr) * acc;
+                            if constexpr (flip) {
+                                P4 d = s.w[0][0] * wdv[l];
+                                for (int c = 1; c < S; ++c) d += s.w[0][c] * wdv[l + c];
+                                dvs += wr * d;
+                            }
+                        }
+                        v_pic = unpack<T, dim>(sum0);
+                        C.col(0) = unpack<T, dim, 2>(sum0);
+                        C.col(1) = unpack<T, dim>(sum1);
                     } else {
+                        P4 vp{}, c0{}, c1{}, c2{};
                         for (int k = 0; k < S; ++k)
                             for (int j = 0; j < S; ++j) {
-                                const auto [rv, rvi] = row(base + (k * W + j) * W, s.w[1][j] * s.w[2][k]);
-                                v_pic += rv;
-                                C.col(0) += rvi;
-                                C.col(1) += T(j) * rv;
-                                C.col(2) += T(k) * rv;
+                                const int l = base + (k * W + j) * W;
+                                P4 rv = s.w[0][0] * wv[l], rvi{};
+                                for (int c = 1; c < S; ++c) {
+                                    const P4 t = s.w[0][c] * wv[l + c];
+                                    rv += t;
+                                    rvi += T(c) * t;
+                                }
+                                const T wr = s.w[1][j] * s.w[2][k];
+                                vp += wr * rv;
+                                c0 += wr * rvi;
+                                c1 += (T(j) * wr) * rv;
+                                c2 += (T(k) * wr) * rv;
+                                if constexpr (flip) {
+                                    P4 d = s.w[0][0] * wdv[l];
+                                    for (int c = 1; c < S; ++c) d += s.w[0][c] * wdv[l + c];
+                                    dvs += wr * d;
+                                }
                             }
+                        v_pic = unpack<T, dim>(vp);
+                        C.col(0) = unpack<T, dim>(c0);
+                        C.col(1) = unpack<T, dim>(c1);
+                        C.col(2) = unpack<T, dim>(c2);
                     }
+                    if constexpr (flip) dv = unpack<T, dim>(dvs);
                     C -= v_pic * s.frac.transpose();
                     C *= T(Kernel::inertia_inverse) * inv_dx;
                 } else {
+                    v_pic.setZero();
+                    C.setZero();
                     grid.for_each_window_stencil_node(pb, s, [&](int l, T w, const Vec<T, dim>&, const IVec<dim>& o) {
-                        const Vec<T, dim> vn = wv[l];
+                        const Vec<T, dim> vn = unpack<T, dim>(wv[l]);
                         v_pic += w * vn;
                         const Vec<T, dim> g = s.weight_gradient(o);
                         for (int b = 0; b < dim; ++b) C.col(b) += vn * g[b];
-                        if constexpr (flip) dv += w * wdv[l];
+                        if constexpr (flip) dv += w * unpack<T, dim>(wdv[l]);
                     });
                     C *= inv_dx;
                 }

@@ -11,6 +11,7 @@
 /// node, which makes a parallel scatter race-free and, processing each block's particles in order,
 /// bitwise deterministic for any thread count [Gao et al. 2018, as in Ziran].
 #include <algorithm>
+#include <atomic>
 #include <cstdint>
 #include <vector>
 
@@ -70,6 +71,13 @@ public:
     template <class Kernel>
     void rebuild(ParticleSet<T, dim>& p, Kernel, bool keep_old_velocity) {
         const std::size_t n = p.size();
+        // Most steps move no particle out of its block: then the blocks, their neighbours and
+        // colours stay as they are, and only the node data is cleared. Checking a particle against
+        // its block's coordinates costs a third of encoding and comparing its Morton key.
+        if (!m_particle_blocks.empty() && m_particle_blocks.back().end == n && blocks_unchanged(p, Kernel{})) {
+            clear_nodes(keep_old_velocity);
+            return;
+        }
         m_particle_keys.resize(n);
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const auto& r) {
             // Neighbours in storage share their block almost always: encode only on a change.
@@ -153,13 +161,7 @@ public:
             m_colours[colour].push_back(std::uint32_t(pb));
         }
 
-        const std::size_t nodes = keys.size() * nodes_per_block;
-        m_mass.assign(nodes, T(0));
-        m_velocity.assign(nodes, Vec<T, dim>::Zero());
-        if (keep_old_velocity)
-            m_old_velocity.assign(nodes, Vec<T, dim>::Zero());
-        else
-            m_old_velocity.clear();
+        clear_nodes(keep_old_velocity);
     }
 
     /// Block coordinates of the particle at x for Kernel.
@@ -285,6 +287,31 @@ public:
     const std::vector<Vec<T, dim>>& old_velocity() const { return m_old_velocity; }
 
 private:
+    /// True when every particle still lies in the block rebuild() last placed it in.
+    template <class Kernel>
+    bool blocks_unchanged(const ParticleSet<T, dim>& p, Kernel) const {
+        std::atomic<bool> moved{false};
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, m_particle_blocks.size()), [&](const auto& r) {
+            for (std::size_t pb = r.begin(); pb != r.end() && !moved.load(std::memory_order_relaxed); ++pb) {
+                const IVec<dim>& b = m_particle_block_coords[pb];
+                bool same = true;
+                for (std::uint32_t i = m_particle_blocks[pb].begin; i < m_particle_blocks[pb].end; ++i)
+                    same &= particle_block(p.x[i], Kernel{}) == b;
+                if (!same) moved.store(true, std::memory_order_relaxed);
+            }
+        });
+        return !moved.load();
+    }
+    void clear_nodes(bool keep_old_velocity) {
+        const std::size_t nodes = m_keys.size() * nodes_per_block;
+        m_mass.assign(nodes, T(0));
+        m_velocity.assign(nodes, Vec<T, dim>::Zero());
+        if (keep_old_velocity)
+            m_old_velocity.assign(nodes, Vec<T, dim>::Zero());
+        else
+            m_old_velocity.clear();
+    }
+
     static IVec<dim> neighbour_offset(int k) {
         IVec<dim> o;
         for (int a = 0; a < dim; ++a) o[a] = (k >> a) & 1;

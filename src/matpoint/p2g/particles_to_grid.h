@@ -16,6 +16,7 @@
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
+#include "matpoint/core/pack4.h"
 #include "matpoint/grid/sparse_grid.h"
 #include "matpoint/kernels/bspline.h"
 #include "matpoint/materials/material.h"
@@ -55,19 +56,20 @@ void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<
     constexpr int W = window_width<Kernel>();
     constexpr int S = Kernel::support;
     // Each particle block accumulates into its dense window, which is then added to the grid:
-    // the per-node work is strided arithmetic, and the grid is written once per block.
+    // the per-node work is strided arithmetic, and the grid is written once per block. A window
+    // node holds (momentum, mass) as four lanes (core/pack4.h), so that one node's update is one
+    // vector multiply-add.
+    using P4 = Pack4<T>;
     struct Window {
-        std::array<T, WS> m;
-        std::array<Vec<T, dim>, WS> mv;
-        std::array<Vec<T, dim>, KeepOld ? WS : 1> mv_old;
+        std::array<P4, WS> node;               // (m v, m) accumulated
+        std::array<P4, KeepOld ? WS : 1> old;  // (m v without forces, 0), FLIP only
     };
     tbb::enumerable_thread_specific<Window> windows;
 
     auto scatter_block = [&](std::size_t pb) {
         Window& win = windows.local();
-        win.m.fill(T(0));
-        win.mv.fill(Vec<T, dim>::Zero());
-        if constexpr (KeepOld) win.mv_old.fill(Vec<T, dim>::Zero());
+        win.node.fill(P4{});
+        if constexpr (KeepOld) win.old.fill(P4{});
         for_each_material_run(p, materials, blocks[pb].begin, blocks[pb].end,
                               [&](const auto& model, const Material<T, dim>& material, std::uint32_t i0, std::uint32_t i1) {
             if constexpr (is_projection_model<std::decay_t<decltype(model)>>()) return;  // on the MAC grid
@@ -86,41 +88,43 @@ void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<
                 // Affine part acting on (x_i - x_p) / dx: (APIC m C + the MLS force term) dx.
                 Mat<T, dim> Q = apic ? Mat<T, dim>((mp * dx) * Cp) : Mat<T, dim>::Zero();
                 if constexpr (Kernel::mls) Q += (T(Kernel::inertia_inverse) * inv_dx) * stress;
+                const P4 old_value = KeepOld ? pack<T, dim>(mvp) : P4{};
                 if constexpr (Kernel::mls) {
                     // Separable over the rows of the stencil (x fastest): with integer offsets o the
-                    // affine momentum is a + Q o, a = m v - Q frac, stepped by Q's columns.
+                    // node's (affine momentum, m) is A + (Q o, 0), A = (m v - Q frac, m), stepped by
+                    // Q's columns.
                     const int base = grid.window_index(pb, s);
-                    const Vec<T, dim> a = mvp - Q * s.frac;
-                    auto row = [&](int l, T wr, Vec<T, dim> value) {
+                    const P4 A = pack<T, dim>(mvp - Q * s.frac, mp);
+                    const P4 q0 = pack<T, dim>(Q.col(0)), q1 = pack<T, dim>(Q.col(1));
+                    auto row = [&](int l, T wr, P4 value) {
                         for (int c = 0; c < S; ++c) {
                             const T w = s.w[0][c] * wr;
-                            win.m[l + c] += w * mp;
-                            win.mv[l + c] += w * value;
-                            if constexpr (KeepOld) win.mv_old[l + c] += w * mvp;
-                            value += Q.col(0);
+                            win.node[l + c] += w * value;
+                            if constexpr (KeepOld) win.old[l + c] += w * old_value;
+                            value += q0;
                         }
                     };
                     if constexpr (dim == 2) {
-                        for (int j = 0; j < S; ++j) row(base + j * W, s.w[1][j], a + T(j) * Q.col(1));
+                        for (int j = 0; j < S; ++j) row(base + j * W, s.w[1][j], A + T(j) * q1);
                     } else {
+                        const P4 q2 = pack<T, dim>(Q.col(2));
                         for (int k = 0; k < S; ++k)
                             for (int j = 0; j < S; ++j)
-                                row(base + (k * W + j) * W, s.w[1][j] * s.w[2][k], a + T(j) * Q.col(1) + T(k) * Q.col(2));
+                                row(base + (k * W + j) * W, s.w[1][j] * s.w[2][k], A + T(j) * q1 + T(k) * q2);
                     }
                 } else {
                     grid.for_each_window_stencil_node(pb, s, [&](int l, T w, const Vec<T, dim>& offset, const IVec<dim>& o) {
                         const Vec<T, dim> dmv = w * (mvp + Q * offset) + stress * (s.weight_gradient(o) * inv_dx);
-                        win.m[l] += w * mp;
-                        win.mv[l] += dmv;
-                        if constexpr (KeepOld) win.mv_old[l] += w * mvp;
+                        win.node[l] += pack<T, dim>(dmv, w * mp);
+                        if constexpr (KeepOld) win.old[l] += w * old_value;
                     });
                 }
             }
         });
         grid.template for_each_window_node<Kernel>(pb, [&](int l, std::size_t n) {
-            mass[n] += win.m[l];
-            mv[n] += win.mv[l];
-            if constexpr (KeepOld) mv_old[n] += win.mv_old[l];
+            mv[n] += unpack<T, dim>(win.node[l]);
+            mass[n] += win.node[l][dim];
+            if constexpr (KeepOld) mv_old[n] += unpack<T, dim>(win.old[l]);
         });
     };
 
