@@ -3,7 +3,10 @@ project(matpoint VERSION 0.1.0 DESCRIPTION "Material Point Method simulator" LAN
 
 option(MATPOINT_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(MATPOINT_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
-option(MATPOINT_NATIVE "Tune for the build machine (-march=native)" OFF)
+# On by default: matpoint is built where it runs (scripts/run, scripts/test), and the transfers'
+# four-lane packs gain most from AVX and FMA (2D float benchmark: 16.5 M particle-steps/s portable,
+# 22 M native). OFF gives a binary for any x86-64.
+option(MATPOINT_NATIVE "Tune for the build machine (-march=native)" ON)
 option(MATPOINT_FUZZ "Build the libFuzzer targets in fuzz/ (clang; implies the sanitizers)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
@@ -35,6 +38,11 @@ target_compile_options(matpoint_warnings INTERFACE
   # core/pack4.h's 32-byte double packs: GCC notes that passing them by value would change the
   # ABI with AVX on; they only pass between inline functions of one build.
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wno-psabi>)
+if(MATPOINT_NATIVE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  # GCC 12's own avx512fintrin.h trips -Wmaybe-uninitialized on its "undefined" placeholder
+  # operands wherever Eigen uses AVX-512 (GCC bug 105593, fixed in GCC 13).
+  target_compile_options(matpoint_warnings INTERFACE -Wno-maybe-uninitialized)
+endif()
 
 add_library(matpoint_flags INTERFACE)
 add_library(matpoint::flags ALIAS matpoint_flags)

@@ -459,18 +459,21 @@ TEST_CASE("on instability: stop exits 3 at once, retry halves dt until the frame
     };
     const fs::path out = fs::temp_directory_path() / "matpoint_instability_out";
     std::string err;
-    // 1.8 x the limit: the energy check stops it within a few steps of the blow-up's start.
+    // 1.8 x the limit: the energy check or the J bound stops it within a few steps of the
+    // blow-up's start (which fires first depends on the rounding: FMA or not).
     fs::remove_all(out);
     CHECK(run_matpoint("run " + scene_with("4e-4").string() + " --quiet --out " + out.string(), &err) == 3);
     INFO(err);
     CHECK(std::count(err.begin(), err.end(), '\n') == 1);
-    CHECK(err.find("(body \"slab\", neo_hookean): energy grew without a source") != std::string::npos);
+    CHECK((err.find("(body \"slab\", neo_hookean): energy grew without a source") != std::string::npos ||
+           err.find("(body \"slab\", neo_hookean): J = ") != std::string::npos));
     CHECK(frame_count((out / "particles.h5").string()) >= 1);
     // Retry: one halving (2e-4 s) is stable; the run completes with the smaller dt.
     fs::remove_all(out);
     CHECK(run_matpoint("run " + scene_with("4e-4").string() + " --quiet --on-instability retry --out " + out.string(),
                        &err) == 0);
-    CHECK(err.find("retry 1 of 4 from t = 0 s with dt x 0.5") != std::string::npos);
+    CHECK(err.find("retry 1 of 4 from t = ") != std::string::npos);  // from the failing frame's start
+    CHECK(err.find(" s with dt x 0.5\n") != std::string::npos);
     CHECK(err.find("retry 2 of 4") == std::string::npos);
     CHECK(frame_count((out / "particles.h5").string()) == 21);
     // 45 x the limit: four halvings (dt / 16) are not enough; it stops as without retry.

@@ -6,6 +6,7 @@
 /// Vector4 does the same arithmetic, but GCC builds a Vector4 from scalars through the stack,
 /// which stalls the next vector load on store forwarding (measured: 2D float P2G 35 ns per
 /// particle against 29 with plain 2-vectors); these packs stay in registers.
+#include <cstring>
 #include <type_traits>
 
 #include "matpoint/core/types.h"
@@ -20,13 +21,15 @@ struct Pack4Of<float> {
     typedef float type __attribute__((vector_size(16)));
 };
 /// Without AVX, GCC lowers a 32-byte vector through memory (3D double G2P: 180 ns per particle
-/// against 53 with Eigen's 3-vectors); two Eigen 2-vectors (one SSE2 register each, which Eigen
-/// builds from scalars in registers) do not.
+/// against 53 with Eigen's 3-vectors); two 16-byte halves (one SSE2 register each) do not. The
+/// halves are vector extensions too, not Eigen 2-vectors: Eigen's constructor from scalars writes
+/// them to memory one by one and so stalls the next vector load.
 struct Double4 {
-    Eigen::Vector2d lo, hi;
-    Double4() : lo(0, 0), hi(0, 0) {}
-    Double4(double a, double b, double c, double d) : lo(a, b), hi(c, d) {}
-    Double4(const Eigen::Vector2d& l, const Eigen::Vector2d& h) : lo(l), hi(h) {}
+    typedef double Half __attribute__((vector_size(16)));
+    Half lo, hi;
+    Double4() : lo{}, hi{} {}
+    Double4(double a, double b, double c, double d) : lo{a, b}, hi{c, d} {}
+    Double4(Half l, Half h) : lo(l), hi(h) {}
     double operator[](int k) const { return k < 2 ? lo[k] : hi[k - 2]; }
     Double4& operator+=(const Double4& o) {
         lo += o.lo;
@@ -34,18 +37,9 @@ struct Double4 {
         return *this;
     }
     friend Double4 operator+(Double4 a, const Double4& b) { return a += b; }
-    friend Double4 operator*(const Double4& a, const Double4& b) {
-        Double4 r;
-        r.lo = a.lo.cwiseProduct(b.lo);
-        r.hi = a.hi.cwiseProduct(b.hi);
-        return r;
-    }
-    friend Double4 operator*(double s, const Double4& a) {
-        Double4 r;
-        r.lo = s * a.lo;
-        r.hi = s * a.hi;
-        return r;
-    }
+    friend Double4 operator-(const Double4& a) { return Double4(-a.lo, -a.hi); }
+    friend Double4 operator*(const Double4& a, const Double4& b) { return Double4(a.lo * b.lo, a.hi * b.hi); }
+    friend Double4 operator*(double s, const Double4& a) { return Double4(s * a.lo, s * a.hi); }
 };
 #if defined(__AVX__)
 template <>
@@ -74,10 +68,7 @@ constexpr bool split_pack = std::is_same_v<Pack4<T>, Double4>;
 template <class T, int dim>
 inline Pack4<T> pack(const Vec<T, dim>& v, T s) {
     if constexpr (detail::split_pack<T>) {
-        if constexpr (dim == 2)
-            return detail::Double4(v, Eigen::Vector2d(s, 0));
-        else
-            return detail::Double4(v.template head<2>(), Eigen::Vector2d(v[2], s));
+        return detail::Double4(v[0], v[1], dim == 2 ? s : v[dim - 1], dim == 2 ? T(0) : s);
     } else if constexpr (dim == 2) {
         return Pack4<T>{v[0], v[1], s, T(0)};
     } else {
@@ -91,27 +82,38 @@ inline Pack4<T> pack(const Vec<T, dim>& v) {
     return pack<T, dim>(v, T(0));
 }
 
+/// (M(0, c), .., M(dim - 1, c), 0...): column c of M, read element by element.
+template <class T, int dim>
+inline Pack4<T> column_pack(const Mat<T, dim>& M, int c) {
+    if constexpr (dim == 2)
+        return Pack4<T>{M(0, c), M(1, c), T(0), T(0)};
+    else
+        return Pack4<T>{M(0, c), M(1, c), M(2, c), T(0)};
+}
+
 /// (v, v): a 2-vector twice.
 template <class T>
 inline Pack4<T> pack_twice(const Vec<T, 2>& v) {
-    if constexpr (detail::split_pack<T>)
-        return detail::Double4(v, v);
-    else
-        return Pack4<T>{v[0], v[1], v[0], v[1]};
+    return Pack4<T>{v[0], v[1], v[0], v[1]};
+}
+
+/// Writes the four lanes to out[0..3].
+template <class T>
+inline void store(const Pack4<T>& p, T* out) {
+    if constexpr (detail::split_pack<T>) {
+        std::memcpy(out, &p.lo, sizeof p.lo);
+        std::memcpy(out + 2, &p.hi, sizeof p.hi);
+    } else {
+        std::memcpy(out, &p, sizeof p);
+    }
 }
 
 /// Lanes first .. first + dim - 1 as a dim-vector.
 template <class T, int dim, int first = 0>
 inline Vec<T, dim> unpack(const Pack4<T>& p) {
-    if constexpr (detail::split_pack<T> && dim == 2 && first == 0) {
-        return p.lo;
-    } else if constexpr (detail::split_pack<T> && dim == 2 && first == 2) {
-        return p.hi;
-    } else {
-        Vec<T, dim> v;
-        for (int a = 0; a < dim; ++a) v[a] = p[first + a];
-        return v;
-    }
+    Vec<T, dim> v;
+    for (int a = 0; a < dim; ++a) v[a] = p[first + a];
+    return v;
 }
 
 }  // namespace matpoint

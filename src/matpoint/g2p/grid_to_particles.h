@@ -54,10 +54,14 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& p
                 if (!skip.empty() && skip[std::size_t(p.material[i])]) continue;  // projection fluid
                 const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
                 Vec<T, dim> v_pic, dv = Vec<T, dim>::Zero();
-                Mat<T, dim> C;
+                Mat<T, dim>& C = p.C[i];
                 if constexpr (Kernel::mls) {
                     // Separable sums over the rows of the stencil (x fastest): with integer offsets o,
-                    // B = sum w v o^T, and sum w v (x_i - x_p)^T / dx = B - v_pic frac^T.
+                    // B = sum w v o^T, and C = D^-1 sum w v (x_i - x_p)^T = D^-1 dx (B - v_pic frac^T).
+                    // C is formed in packs and written once: an Eigen C written element by element
+                    // and then read as vectors stalls on store forwarding (a third of the loop's
+                    // time, measured).
+                    const T scale = T(Kernel::inertia_inverse) * inv_dx;
                     const int base = grid.window_index(pb, s);
                     P4 dvs{};
                     if constexpr (dim == 2) {
@@ -81,8 +85,10 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& p
                             }
                         }
                         v_pic = unpack<T, dim>(sum0);
-                        C.col(0) = unpack<T, dim, 2>(sum0);
-                        C.col(1) = unpack<T, dim>(sum1);
+                        const P4 B{sum0[2], sum0[3], sum1[0], sum1[1]};  // (B.col(0), B.col(1))
+                        const P4 V{sum0[0], sum0[1], sum0[0], sum0[1]};
+                        const P4 f{s.frac[0], s.frac[0], s.frac[1], s.frac[1]};
+                        store(scale * (B + (-V) * f), C.data());  // column-major: the lanes' order
                     } else {
                         P4 vp{}, c0{}, c1{}, c2{};
                         for (int k = 0; k < S; ++k)
@@ -106,13 +112,11 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& p
                                 }
                             }
                         v_pic = unpack<T, dim>(vp);
-                        C.col(0) = unpack<T, dim>(c0);
-                        C.col(1) = unpack<T, dim>(c1);
-                        C.col(2) = unpack<T, dim>(c2);
+                        C.col(0) = unpack<T, dim>(scale * (c0 + (-s.frac[0]) * vp));
+                        C.col(1) = unpack<T, dim>(scale * (c1 + (-s.frac[1]) * vp));
+                        C.col(2) = unpack<T, dim>(scale * (c2 + (-s.frac[2]) * vp));
                     }
                     if constexpr (flip) dv = unpack<T, dim>(dvs);
-                    C -= v_pic * s.frac.transpose();
-                    C *= T(Kernel::inertia_inverse) * inv_dx;
                 } else {
                     v_pic.setZero();
                     C.setZero();
@@ -129,7 +133,6 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& p
                     p.v[i] = r * (p.v[i] + dv) + (T(1) - r) * v_pic;
                 else
                     p.v[i] = v_pic;
-                p.C[i] = C;
             }
         }
     });

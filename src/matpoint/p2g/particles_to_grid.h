@@ -85,34 +85,40 @@ void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<
                     stress = (-dt_over_rho * mp) * model.kirchhoff(p.F[i], p.J[i], Cp);
                 else  // fluids: J only (F may not be stored at all)
                     stress = (-dt_over_rho * mp) * model.kirchhoff(Mat<T, dim>::Identity(), p.J[i], Cp);
-                // Affine part acting on (x_i - x_p) / dx: (APIC m C + the MLS force term) dx.
-                Mat<T, dim> Q = apic ? Mat<T, dim>((mp * dx) * Cp) : Mat<T, dim>::Zero();
-                if constexpr (Kernel::mls) Q += (T(Kernel::inertia_inverse) * inv_dx) * stress;
+                // Affine part acting on (x_i - x_p) / dx: Q = (APIC m C + the MLS force term) dx.
+                const T q_apic = apic ? mp * dx : T(0);
                 const P4 old_value = KeepOld ? pack<T, dim>(mvp) : P4{};
                 if constexpr (Kernel::mls) {
                     // Separable over the rows of the stencil (x fastest): with integer offsets o the
                     // node's (affine momentum, m) is A + (Q o, 0), A = (m v - Q frac, m), stepped by
-                    // Q's columns.
+                    // Q's columns. Q's columns are built as packs from scalars: an Eigen Q is written
+                    // to the stack element by element and read back as a vector, which stalls on
+                    // store forwarding (a quarter of this loop's time, measured).
+                    const T q_force = T(Kernel::inertia_inverse) * inv_dx;
+                    std::array<P4, dim> q;
+                    P4 A = pack<T, dim>(mvp, mp);
+                    for (int c = 0; c < dim; ++c) {
+                        q[c] = q_apic * column_pack<T, dim>(Cp, c) + q_force * column_pack<T, dim>(stress, c);
+                        A += (-s.frac[c]) * q[c];
+                    }
                     const int base = grid.window_index(pb, s);
-                    const P4 A = pack<T, dim>(mvp - Q * s.frac, mp);
-                    const P4 q0 = pack<T, dim>(Q.col(0)), q1 = pack<T, dim>(Q.col(1));
                     auto row = [&](int l, T wr, P4 value) {
                         for (int c = 0; c < S; ++c) {
                             const T w = s.w[0][c] * wr;
                             win.node[l + c] += w * value;
                             if constexpr (KeepOld) win.old[l + c] += w * old_value;
-                            value += q0;
+                            value += q[0];
                         }
                     };
                     if constexpr (dim == 2) {
-                        for (int j = 0; j < S; ++j) row(base + j * W, s.w[1][j], A + T(j) * q1);
+                        for (int j = 0; j < S; ++j) row(base + j * W, s.w[1][j], A + T(j) * q[1]);
                     } else {
-                        const P4 q2 = pack<T, dim>(Q.col(2));
                         for (int k = 0; k < S; ++k)
                             for (int j = 0; j < S; ++j)
-                                row(base + (k * W + j) * W, s.w[1][j] * s.w[2][k], A + T(j) * q1 + T(k) * q2);
+                                row(base + (k * W + j) * W, s.w[1][j] * s.w[2][k], A + T(j) * q[1] + T(k) * q[2]);
                     }
                 } else {
+                    const Mat<T, dim> Q = q_apic * Cp;
                     grid.for_each_window_stencil_node(pb, s, [&](int l, T w, const Vec<T, dim>& offset, const IVec<dim>& o) {
                         const Vec<T, dim> dmv = w * (mvp + Q * offset) + stress * (s.weight_gradient(o) * inv_dx);
                         win.node[l] += pack<T, dim>(dmv, w * mp);
