@@ -438,13 +438,13 @@ int validate_scene(const RunOptions& o) {
                             format_number(m.wave_speed()).c_str());
             // One P2G builds the real grid: its size, not a guess.
             sim.transfer_to_grid(0.0);
-            const double particle_bytes = double(p.size()) * double(particle_bytes_per_particle<T, dim>(sim.stores_F()));
+            const double particle_bytes = double(p.size()) * double(particle_bytes_per_particle<T, dim>(sim.stores_F(), sim.stores_C()));
             const double grid_bytes = double(sim.grid().node_count()) * double(grid_bytes_per_node<T, dim>());
             const double dt = sim.next_dt(s.info.end_time);
             std::printf("  memory about %s MiB (particles %s MiB = %zu bytes each, grid %zu blocks %s MiB)\n",
                         format_number((particle_bytes + grid_bytes) / 1048576.0).c_str(),
                         format_number(particle_bytes / 1048576.0).c_str(),
-                        particle_bytes_per_particle<T, dim>(sim.stores_F()), sim.grid().block_count(),
+                        particle_bytes_per_particle<T, dim>(sim.stores_F(), sim.stores_C()), sim.grid().block_count(),
                         format_number(grid_bytes / 1048576.0).c_str());
             std::printf("  first dt %s s: about %s steps to t = %s s (more if the flow speeds up), %d frames\n",
                         format_number(dt).c_str(), format_number(std::ceil(s.info.end_time / dt)).c_str(),
@@ -515,7 +515,7 @@ int bench_scene(const RunOptions& o) {
             const double rss = double(resident) * double(sysconf(_SC_PAGE_SIZE));
             std::printf("  memory: particles %zu bytes each, grid %.0f bytes per particle (%zu nodes); process resident "
                         "%.1f MiB (%.0f bytes per particle), peak %.1f MiB\n",
-                        particle_bytes_per_particle<T, dim>(sim.stores_F()),
+                        particle_bytes_per_particle<T, dim>(sim.stores_F(), sim.stores_C()),
                         double(sim.grid().node_count() * grid_bytes_per_node<T, dim>()) / n, sim.grid().node_count(),
                         rss / 1048576.0, rss / n, double(ru.ru_maxrss) / 1024.0);
         },

@@ -263,6 +263,7 @@ TEST_CASE("projection: bitwise identical particles for 1, 2 and 8 threads", "[pr
     CHECK(a.x == b.x);
     CHECK(a.v == b.v);
     CHECK(a.C == b.C);
+    CHECK(a.div_v == b.div_v);
     CHECK(a.x == c.x);
     CHECK(a.v == c.v);
 }

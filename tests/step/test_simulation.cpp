@@ -2,6 +2,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <map>
 #include <tbb/global_control.h>
 
 #include "../helpers.h"
@@ -323,8 +324,55 @@ TEST_CASE("fluid particles keep J only: F is dropped when no material uses it", 
     CHECK(!sim.stores_F());
     CHECK(sim.totals().mass == m0);
     // 3D double: x, v (24 each), m, J (8 each), C (72), material, body (4 each), id (8), sort (13).
+    CHECK(sim.stores_C());  // APIC carries C
     CHECK(particle_bytes_per_particle<double, 3>(false) == 165);
     CHECK(particle_bytes_per_particle<double, 3>(true) == 237);
+    // PIC/FLIP with an inviscid fluid: only tr C (8 bytes instead of 72).
+    CHECK(particle_bytes_per_particle<double, 3>(false, false) == 101);
+}
+
+TEST_CASE("fluid particles under PIC/FLIP keep tr C only, and move exactly as with the full C stored",
+          "[step][particles][2d]") {
+    // Reference: the same FLIP fluid beside a distant elastic block, whose F makes the simulation
+    // keep the whole C for every particle. The block shares no grid block with the fluid and dt is
+    // fixed, so the fluid particles must come out bitwise the same whichever array J's update reads.
+    SolverSettings s;
+    s.transfer = Transfer::flip;
+    s.fixed_dt = 2e-4;
+    auto fluid_run = [&](bool with_block) {
+        Simulation<double, 2> sim = make_sim<2>(0.02, Vec<double, 2>(0, -9.81), s);
+        const int water = sim.add_material(
+            test::material_from<2>(R"({"model": "volumetric_fluid", "density": 1000, "bulk_modulus": 1e5})"));
+        // On the floor and moving into the left wall: compressed by gravity and the wall.
+        test::add_body<2>(sim, "water", water, test::box<2>(Vec<double, 2>(0.0, 0.0), Vec<double, 2>(0.3, 0.25)), 4,
+                          Vec<double, 2>(-0.5, 0));
+        if (with_block) {
+            const int block = sim.add_material(test::material_from<2>(jelly));
+            test::add_body<2>(sim, "block", block, test::box<2>(Vec<double, 2>(0.75, 0.7), Vec<double, 2>(0.9, 0.85)), 4,
+                              Vec<double, 2>::Zero());
+        }
+        for (int k = 0; k < 150; ++k) sim.advance_one_step(s.fixed_dt);
+        return sim;
+    };
+    const Simulation<double, 2> lean = fluid_run(false), full = fluid_run(true);
+    CHECK(!lean.stores_C());
+    CHECK(lean.particles().C.empty());
+    CHECK(lean.particles().div_v.size() == lean.particles().size());
+    CHECK(full.stores_C());
+    CHECK(full.particles().C.size() == full.particles().size());
+    const auto& a = lean.particles();
+    const auto& b = full.particles();
+    std::map<std::int64_t, std::size_t> where;
+    for (std::size_t i = 0; i < b.size(); ++i) where[b.id[i]] = i;
+    double J_change = 0;
+    bool same = true;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        const std::size_t k = where.at(a.id[i]);
+        same = same && a.x[i] == b.x[k] && a.v[i] == b.v[k] && a.J[i] == b.J[k] && a.divergence(i) == b.divergence(k);
+        J_change = std::max(J_change, std::abs(a.J[i] - 1));
+    }
+    CHECK(same);
+    CHECK(J_change > 1e-4);  // J did evolve from tr C: the comparison is not of untouched values
 }
 
 TEST_CASE("precision: the float instantiation falls like the double one, scenes choose it", "[step][2d][3d]") {

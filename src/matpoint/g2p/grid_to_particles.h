@@ -29,6 +29,7 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& p
     const auto& v_old = grid.old_velocity();
     const auto& blocks = grid.particle_blocks();
     const std::vector<char>& skip = plan.projection_material;
+    const bool with_C = p.stores_C();  // else only tr C (particle_set.h)
     constexpr int WS = window_size<Kernel, dim>();
     constexpr int W = window_width<Kernel>();
     constexpr int S = Kernel::support;
@@ -54,7 +55,6 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& p
                 if (!skip.empty() && skip[std::size_t(p.material[i])]) continue;  // projection fluid
                 const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
                 Vec<T, dim> v_pic, dv = Vec<T, dim>::Zero();
-                Mat<T, dim>& C = p.C[i];
                 if constexpr (Kernel::mls) {
                     // Separable sums over the rows of the stencil (x fastest): with integer offsets o,
                     // B = sum w v o^T, and C = D^-1 sum w v (x_i - x_p)^T = D^-1 dx (B - v_pic frac^T).
@@ -88,7 +88,11 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& p
                         const P4 B{sum0[2], sum0[3], sum1[0], sum1[1]};  // (B.col(0), B.col(1))
                         const P4 V{sum0[0], sum0[1], sum0[0], sum0[1]};
                         const P4 f{s.frac[0], s.frac[0], s.frac[1], s.frac[1]};
-                        store(scale * (B + (-V) * f), C.data());  // column-major: the lanes' order
+                        const P4 C = scale * (B + (-V) * f);
+                        if (with_C)
+                            store(C, p.C[i].data());  // column-major: the lanes' order
+                        else
+                            p.div_v[i] = C[0] + C[3];
                     } else {
                         P4 vp{}, c0{}, c1{}, c2{};
                         for (int k = 0; k < S; ++k)
@@ -112,14 +116,20 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& p
                                 }
                             }
                         v_pic = unpack<T, dim>(vp);
-                        C.col(0) = unpack<T, dim>(scale * (c0 + (-s.frac[0]) * vp));
-                        C.col(1) = unpack<T, dim>(scale * (c1 + (-s.frac[1]) * vp));
-                        C.col(2) = unpack<T, dim>(scale * (c2 + (-s.frac[2]) * vp));
+                        const P4 k0 = scale * (c0 + (-s.frac[0]) * vp), k1 = scale * (c1 + (-s.frac[1]) * vp),
+                                 k2 = scale * (c2 + (-s.frac[2]) * vp);
+                        if (with_C) {
+                            p.C[i].col(0) = unpack<T, dim>(k0);
+                            p.C[i].col(1) = unpack<T, dim>(k1);
+                            p.C[i].col(2) = unpack<T, dim>(k2);
+                        } else {
+                            p.div_v[i] = k0[0] + k1[1] + k2[2];
+                        }
                     }
                     if constexpr (flip) dv = unpack<T, dim>(dvs);
                 } else {
                     v_pic.setZero();
-                    C.setZero();
+                    Mat<T, dim> C = Mat<T, dim>::Zero();
                     grid.for_each_window_stencil_node(pb, s, [&](int l, T w, const Vec<T, dim>&, const IVec<dim>& o) {
                         const Vec<T, dim> vn = unpack<T, dim>(wv[l]);
                         v_pic += w * vn;
@@ -128,6 +138,10 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& p
                         if constexpr (flip) dv += w * unpack<T, dim>(wdv[l]);
                     });
                     C *= inv_dx;
+                    if (with_C)
+                        p.C[i] = C;
+                    else
+                        p.div_v[i] = C.trace();
                 }
                 if constexpr (flip)
                     p.v[i] = r * (p.v[i] + dv) + (T(1) - r) * v_pic;

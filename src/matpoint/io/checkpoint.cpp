@@ -69,7 +69,8 @@ void write_checkpoint(const std::string& dir, int frame, const SimulationState<T
             write_dataset(file, "m", native<T>(), p.m.data(), n, 0, where);
             write_dataset(file, "F", native<T>(), p.F.data(), p.F.size(), dd, where);
             write_dataset(file, "J", native<T>(), p.J.data(), n, 0, where);
-            write_dataset(file, "C", native<T>(), p.C.data(), n, dd, where);
+            write_dataset(file, "C", native<T>(), p.C.data(), p.C.size(), dd, where);
+            write_dataset(file, "div_v", native<T>(), p.div_v.data(), p.div_v.size(), 0, where);
             write_dataset(file, "material", H5T_NATIVE_INT32, p.material.data(), n, 0, where);
             write_dataset(file, "body", H5T_NATIVE_INT32, p.body.data(), n, 0, where);
             write_dataset(file, "id", H5T_NATIVE_INT64, p.id.data(), n, 0, where);
@@ -115,14 +116,22 @@ void read_checkpoint(const std::string& dir, int& frame, SimulationState<T, dim>
     const std::size_t n = dataset_size(file, "m", where), F_values = dataset_size(file, "F", where);
     if (F_values != 0 && F_values != n * dim * dim) throw IoError(where + ": dataset F has the wrong size");
     const std::size_t nF = F_values ? n : 0;
-    p.x.resize(n), p.v.resize(n), p.m.resize(n), p.F.resize(nF), p.J.resize(n), p.C.resize(n);
+    // C, or only its trace div_v (particle_set.h); checkpoints before div_v always hold C.
+    const std::size_t C_values = dataset_size(file, "C", where);
+    if (C_values != 0 && C_values != n * dim * dim) throw IoError(where + ": dataset C has the wrong size");
+    const std::size_t nC = C_values || n == 0 ? n : 0;
+    if (nC == 0 && (H5Lexists(file, "div_v", H5P_DEFAULT) <= 0 || dataset_size(file, "div_v", where) != n))
+        throw IoError(where + ": holds neither C nor div_v for every particle");
+    p.x.resize(n), p.v.resize(n), p.m.resize(n), p.F.resize(nF), p.J.resize(n), p.C.resize(nC);
+    p.div_v.resize(n - nC);
     p.material.resize(n), p.body.resize(n), p.id.resize(n);
     read_dataset_into(file, "x", native<T>(), p.x.data(), n * dim, where);
     read_dataset_into(file, "v", native<T>(), p.v.data(), n * dim, where);
     read_dataset_into(file, "m", native<T>(), p.m.data(), n, where);
     read_dataset_into(file, "F", native<T>(), p.F.data(), nF * dim * dim, where);
     read_dataset_into(file, "J", native<T>(), p.J.data(), n, where);
-    read_dataset_into(file, "C", native<T>(), p.C.data(), n * dim * dim, where);
+    read_dataset_into(file, "C", native<T>(), p.C.data(), nC * dim * dim, where);
+    if (nC == 0) read_dataset_into(file, "div_v", native<T>(), p.div_v.data(), n, where);
     read_dataset_into(file, "material", H5T_NATIVE_INT32, p.material.data(), n, where);
     read_dataset_into(file, "body", H5T_NATIVE_INT32, p.body.data(), n, where);
     read_dataset_into(file, "id", H5T_NATIVE_INT64, p.id.data(), n, where);

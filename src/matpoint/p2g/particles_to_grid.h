@@ -47,6 +47,7 @@ void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<
     const T dx = grid.dx();
     const T inv_dx = grid.inv_dx();
     const bool apic = plan.transfer == Transfer::apic;
+    const bool with_C = p.stores_C();
     auto& mass = grid.mass();
     auto& mv = grid.velocity();
     auto& mv_old = grid.old_velocity();
@@ -78,7 +79,9 @@ void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<
                 const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
                 const T mp = p.m[i];
                 const Vec<T, dim> mvp = mp * p.v[i];
-                const Mat<T, dim> Cp = p.C[i].template cast<T>();
+                // C is stored where APIC, F or a viscous stress needs it (else zero here: PIC/FLIP
+                // scatter no affine momentum, and an inviscid fluid's stress ignores it).
+                const Mat<T, dim> Cp = with_C ? p.C[i] : Mat<T, dim>::Zero();
                 // -dt V0 tau [N m s], the stress computed here, once per particle, never stored.
                 Mat<T, dim> stress;
                 if constexpr (std::decay_t<decltype(model)>::uses_F)

@@ -72,7 +72,7 @@ void particles_to_mac(const ParticleSet<T, dim>& p, const StepPlan<T, dim>& plan
         if (!fluid.empty() && !fluid[std::size_t(p.material[i])]) continue;
         const T mp = p.m[i];
         for (int a = 0; a < dim; ++a) {
-            const Vec<T, dim> c = p.C[i].row(a).transpose();
+            const Vec<T, dim> c = apic ? Vec<T, dim>(p.C[i].row(a).transpose()) : Vec<T, dim>::Zero();  // APIC stores C
             for_each_face_node<Kernel>(mac, p.x[i], a, [&](std::size_t f, T w, const Vec<T, dim>& offset, const IVec<dim>&, const auto&) {
                 T va = p.v[i][a];
                 if (apic) va += dx * c.dot(offset);

@@ -16,7 +16,10 @@ namespace matpoint {
 /// survives every reordering.
 ///
 /// Fluid models read only J (see Material::uses_F): when no material of the simulation uses F,
-/// the F array is dropped (empty) before the first step.
+/// the F array is dropped (empty) before the first step. Likewise C: only APIC, F's update and
+/// viscous stress need the whole velocity gradient; otherwise (PIC or FLIP with inviscid fluids)
+/// C is dropped before the first step and div_v = tr C [1/s], all that J's update reads, is kept
+/// instead (3D double: 72 bytes -> 8). Exactly one of C and div_v has size() entries.
 template <class T, int dim>
 struct ParticleSet {
     std::vector<Vec<T, dim>> x;
@@ -25,17 +28,32 @@ struct ParticleSet {
     std::vector<Mat<T, dim>> F;
     std::vector<T> J;
     std::vector<Mat<T, dim>> C;
+    std::vector<T> div_v;
     std::vector<std::int32_t> material;
     std::vector<std::int32_t> body;
     std::vector<std::int64_t> id;
 
     std::size_t size() const { return x.size(); }
+    /// Whether the full velocity gradient C is stored (else div_v).
+    bool stores_C() const { return C.size() == x.size(); }
+    /// tr C_p, from whichever of C and div_v is stored.
+    T divergence(std::size_t i) const { return div_v.empty() ? C[i].trace() : div_v[i]; }
 
+    /// Keeps only tr C (see above).
+    void drop_C() {
+        div_v.resize(C.size());
+        for (std::size_t i = 0; i < C.size(); ++i) div_v[i] = C[i].trace();
+        C.clear();
+        C.shrink_to_fit();
+    }
+
+    /// Before the first step (F and C are still stored).
     void reserve(std::size_t n) {
         x.reserve(n), v.reserve(n), m.reserve(n), F.reserve(n), J.reserve(n), C.reserve(n);
         material.reserve(n), body.reserve(n), id.reserve(n);
     }
 
+    /// Before the first step (F and C are still stored).
     void push_back(const Vec<T, dim>& xp, const Vec<T, dim>& vp, T mp, T Jp, std::int32_t mat,
                    std::int32_t bod) {
         x.push_back(xp);
@@ -55,19 +73,19 @@ struct ParticleSet {
     void permute(const std::vector<std::uint32_t>& perm, std::vector<std::uint8_t>& visited) {
         const std::size_t n = perm.size();
         visited.assign(n, 0);
-        const bool with_F = !F.empty();
+        const bool with_F = !F.empty(), with_C = !C.empty();
         for (std::size_t start = 0; start < n; ++start) {
             if (visited[start] || perm[start] == start) continue;
-            const Particle saved = get(start, with_F);
+            const Particle saved = get(start, with_F, with_C);
             std::size_t k = start;
             while (true) {
                 visited[k] = 1;
                 const std::size_t from = perm[k];
                 if (from == start) break;
-                move(from, k, with_F);
+                move(from, k, with_F, with_C);
                 k = from;
             }
-            set(k, saved, with_F);
+            set(k, saved, with_F, with_C);
         }
     }
     void permute(const std::vector<std::uint32_t>& perm) {
@@ -78,22 +96,39 @@ struct ParticleSet {
 private:
     struct Particle {
         Vec<T, dim> x, v;
-        T m, J;
+        T m, J, div_v;
         Mat<T, dim> F, C;
         std::int32_t material, body;
         std::int64_t id;
     };
-    Particle get(std::size_t i, bool with_F) const {
-        return {x[i], v[i], m[i], J[i], with_F ? F[i] : Mat<T, dim>::Identity(), C[i], material[i], body[i], id[i]};
+    Particle get(std::size_t i, bool with_F, bool with_C) const {
+        return {x[i],
+                v[i],
+                m[i],
+                J[i],
+                with_C ? T(0) : div_v[i],
+                with_F ? F[i] : Mat<T, dim>::Identity(),
+                with_C ? C[i] : Mat<T, dim>::Zero(),
+                material[i],
+                body[i],
+                id[i]};
     }
-    void set(std::size_t i, const Particle& q, bool with_F) {
-        x[i] = q.x, v[i] = q.v, m[i] = q.m, J[i] = q.J, C[i] = q.C;
+    void set(std::size_t i, const Particle& q, bool with_F, bool with_C) {
+        x[i] = q.x, v[i] = q.v, m[i] = q.m, J[i] = q.J;
         if (with_F) F[i] = q.F;
+        if (with_C)
+            C[i] = q.C;
+        else
+            div_v[i] = q.div_v;
         material[i] = q.material, body[i] = q.body, id[i] = q.id;
     }
-    void move(std::size_t from, std::size_t to, bool with_F) {
-        x[to] = x[from], v[to] = v[from], m[to] = m[from], J[to] = J[from], C[to] = C[from];
+    void move(std::size_t from, std::size_t to, bool with_F, bool with_C) {
+        x[to] = x[from], v[to] = v[from], m[to] = m[from], J[to] = J[from];
         if (with_F) F[to] = F[from];
+        if (with_C)
+            C[to] = C[from];
+        else
+            div_v[to] = div_v[from];
         material[to] = material[from], body[to] = body[from], id[to] = id[from];
     }
 };

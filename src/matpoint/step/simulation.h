@@ -88,13 +88,13 @@ struct Totals {
     AngularVec<double, dim> angular_momentum = AngularVec<double, dim>::Zero();
 };
 
-/// Bytes held per particle: the attributes (F only where some material uses it) and the sort
-/// (block key, permutation, visited flag).
+/// Bytes held per particle: the attributes (F only where some material uses it, C or only its
+/// trace: particle_set.h) and the sort (block key, permutation, visited flag).
 template <class T, int dim>
-constexpr std::size_t particle_bytes_per_particle(bool store_F = true) {
-    return 2 * sizeof(Vec<T, dim>) + 2 * sizeof(T) + (store_F ? 2 : 1) * sizeof(Mat<T, dim>) +
-           2 * sizeof(std::int32_t) + sizeof(std::int64_t) + sizeof(std::uint64_t) + sizeof(std::uint32_t) +
-           sizeof(std::uint8_t);
+constexpr std::size_t particle_bytes_per_particle(bool store_F = true, bool store_C = true) {
+    return 2 * sizeof(Vec<T, dim>) + 2 * sizeof(T) + (store_F ? sizeof(Mat<T, dim>) : 0) +
+           (store_C ? sizeof(Mat<T, dim>) : sizeof(T)) + 2 * sizeof(std::int32_t) + sizeof(std::int64_t) +
+           sizeof(std::uint64_t) + sizeof(std::uint32_t) + sizeof(std::uint8_t);
 }
 /// Bytes per active grid node: mass, velocity, old velocity.
 template <class T, int dim>
@@ -144,6 +144,9 @@ public:
     void reset_stage_times() { m_times = StageTimes{}; }
     /// Whether particles store F (some material uses it); decided before the first step.
     bool stores_F() const;
+    /// Whether particles store the velocity gradient C (APIC, F's update or a viscous MPM fluid
+    /// needs it) or only its trace; decided before the first step.
+    bool stores_C() const;
     /// Recomputes max |v_p| (after particles were changed from outside the step).
     void refresh_max_speed();
     /// The state to roll back to (retry after a blow-up) or to checkpoint, and back.

@@ -247,6 +247,14 @@ bool Simulation<T, dim>::stores_F() const {
 }
 
 template <class T, int dim>
+bool Simulation<T, dim>::stores_C() const {
+    if (m_plan.transfer == Transfer::apic || stores_F()) return true;
+    for (const auto& m : m_materials)
+        if (!m.projection() && m.dynamic_viscosity() > T(0)) return true;  // the viscous stress reads C
+    return false;
+}
+
+template <class T, int dim>
 void Simulation<T, dim>::prepare() {
     m_prepared = true;
     int projection_materials = 0, used = 0;
@@ -272,6 +280,7 @@ void Simulation<T, dim>::prepare() {
         m_particles.F.clear();
         m_particles.F.shrink_to_fit();
     }
+    if (!stores_C()) m_particles.drop_C();
     start_energy_budget();
 }
 
@@ -499,7 +508,7 @@ Totals<T, dim> Simulation<T, dim>::totals() const {
         t.momentum += m * v;
         t.kinetic_energy += 0.5 * m * v.squaredNorm();
         t.angular_momentum += m * cross<double, dim>(x, v);
-        if (D > 0) t.angular_momentum += (m * D) * axial<double, dim>(p.C[i].template cast<double>());
+        if (D > 0 && p.stores_C()) t.angular_momentum += (m * D) * axial<double, dim>(p.C[i].template cast<double>());
     }
     return t;
 }
