@@ -1,11 +1,12 @@
 #pragma once
 /// Four-lane packs for the transfers' node loops (GCC/Clang vector extensions).
 ///
-/// A grid node's (mass, momentum) in P2G, or its velocity in G2P, fits four lanes for dim <= 3,
+/// A grid node's (momentum, mass) in P2G, or its velocity in G2P, fits four lanes for dim <= 3,
 /// so that one node update is one vector operation on floats (two on doubles without AVX). Eigen's
-/// Vector4 does the same arithmetic, but GCC builds a Vector4 from scalars through the stack,
-/// which stalls the next vector load on store forwarding (measured: 2D float P2G 35 ns per
-/// particle against 29 with plain 2-vectors); these packs stay in registers.
+/// Vector4 does the same arithmetic, but GCC 12 builds a Vector4 from scalars through the stack,
+/// which stalls the next vector load on store forwarding (measured, portable build: 2D float P2G
+/// 35 ns per particle against 29 with Eigen 2-vectors and 26 with these packs, which stay in
+/// registers).
 #include <cstring>
 #include <type_traits>
 
@@ -63,8 +64,7 @@ template <class T>
 constexpr bool split_pack = std::is_same_v<Pack4<T>, Double4>;
 }  // namespace detail
 
-/// (v, s, 0...): a dim-vector, then a scalar in lane dim (the node mass in P2G). The vector comes
-/// first so that a 2D double pack's low half is the Eigen vector itself, without a shuffle.
+/// (v, s, 0...): a dim-vector, then a scalar in lane dim (the node mass in P2G).
 template <class T, int dim>
 inline Pack4<T> pack(const Vec<T, dim>& v, T s) {
     if constexpr (detail::split_pack<T>) {
