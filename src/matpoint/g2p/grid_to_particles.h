@@ -63,7 +63,13 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& p
                     // time, measured).
                     const T scale = T(Kernel::inertia_inverse) * inv_dx;
                     const int base = grid.window_index(pb, s);
-                    P4 dvs{};
+                    P4 dvs{};  // FLIP: sum w (v - v_old)
+                    auto row_change = [&](int l) {
+                        P4 d = s.w[0][0] * wdv[l];
+                        for (int c = 1; c < S; ++c) d += s.w[0][c] * wdv[l + c];
+                        return d;
+                    };
+                    (void)row_change;  // unused without FLIP
                     if constexpr (dim == 2) {
                         std::array<P4, S> wx;  // (w_a, w_a, a w_a, a w_a)
                         for (int c = 0; c < S; ++c) {
@@ -78,11 +84,7 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& p
                             const T wr = s.w[1][j];
                             sum0 += wr * acc;
                             sum1 += (T(j) * wr) * acc;
-                            if constexpr (flip) {
-                                P4 d = s.w[0][0] * wdv[l];
-                                for (int c = 1; c < S; ++c) d += s.w[0][c] * wdv[l + c];
-                                dvs += wr * d;
-                            }
+                            if constexpr (flip) dvs += wr * row_change(l);
                         }
                         v_pic = unpack<T, dim>(sum0);
                         const P4 B{sum0[2], sum0[3], sum1[0], sum1[1]};  // (B.col(0), B.col(1))
@@ -109,11 +111,7 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& p
                                 c0 += wr * rvi;
                                 c1 += (T(j) * wr) * rv;
                                 c2 += (T(k) * wr) * rv;
-                                if constexpr (flip) {
-                                    P4 d = s.w[0][0] * wdv[l];
-                                    for (int c = 1; c < S; ++c) d += s.w[0][c] * wdv[l + c];
-                                    dvs += wr * d;
-                                }
+                                if constexpr (flip) dvs += wr * row_change(l);
                             }
                         v_pic = unpack<T, dim>(vp);
                         const P4 k0 = scale * (c0 + (-s.frac[0]) * vp), k1 = scale * (c1 + (-s.frac[1]) * vp),
