@@ -4,7 +4,10 @@
 /// Adding a model: write one header like neo_hookean.h (a struct templated on <T, dim> with Params,
 /// read(), name, psi, first_piola, kirchhoff, wave_speed, ...) and add it to AllModels below. The
 /// model is then readable from JSON, dispatched once per particle batch through std::visit, and
-/// covered by the model tests in tests/materials/test_models.cpp.
+/// covered by the model tests in tests/materials/test_models.cpp. kirchhoff(F, J, C) receives the
+/// velocity gradient C only where the particles store it: with APIC, for models with uses_F, and
+/// for a `viscosity` member > 0 (Simulation::stores_C); a PIC/FLIP scene of other models passes
+/// C = 0, so a new rate-dependent model must say so the same way.
 #include <algorithm>
 #include <cmath>
 #include <limits>
