@@ -97,8 +97,8 @@ OutputOptions parse_output_options(const std::vector<std::string>& args, bool re
             const std::string& v = value();
             const std::size_t x = v.find('x');
             if (x == std::string::npos) throw InputError("--size: expected WxH, e.g. 960x540, got " + v);
-            o.width = parse_int("--size", v.substr(0, x), 8, 8192);
-            o.height = parse_int("--size", v.substr(x + 1), 8, 8192);
+            o.width = parse_int("--size", v.substr(0, x), min_canvas_side, max_canvas_side);
+            o.height = parse_int("--size", v.substr(x + 1), min_canvas_side, max_canvas_side);
         } else if (render && a == "--range") {
             const std::string& v = value();
             const std::size_t c = v.find(':');

@@ -4,11 +4,10 @@
 /// A grid node's (momentum, mass) in P2G, or its velocity in G2P, fits four lanes for dim <= 3,
 /// so that one node update is one vector operation on floats (two on doubles without AVX). Eigen's
 /// Vector4 does the same arithmetic, but GCC 12 builds a Vector4 from scalars through the stack,
-/// which stalls the next vector load on store forwarding (measured, portable build: 2D float P2G
-/// 35 ns per particle against 29 with Eigen 2-vectors and 26 with these packs, which stay in
-/// registers).
+/// which stalls the next vector load on store forwarding (measured, portable build, 2D float
+/// J-only fluid: P2G 35 ns per particle against 29 with Eigen 2-vectors and 26 with these packs,
+/// which stay in registers).
 #include <cstring>
-#include <type_traits>
 
 #include "matpoint/core/types.h"
 
@@ -59,21 +58,13 @@ struct Pack4Of<double> {
 template <class T>
 using Pack4 = typename detail::Pack4Of<T>::type;
 
-namespace detail {
-template <class T>
-constexpr bool split_pack = std::is_same_v<Pack4<T>, Double4>;
-}  // namespace detail
-
 /// (v, s, 0...): a dim-vector, then a scalar in lane dim (the node mass in P2G).
 template <class T, int dim>
 inline Pack4<T> pack(const Vec<T, dim>& v, T s) {
-    if constexpr (detail::split_pack<T>) {
-        return detail::Double4(v[0], v[1], dim == 2 ? s : v[dim - 1], dim == 2 ? T(0) : s);
-    } else if constexpr (dim == 2) {
+    if constexpr (dim == 2)
         return Pack4<T>{v[0], v[1], s, T(0)};
-    } else {
+    else
         return Pack4<T>{v[0], v[1], v[2], s};
-    }
 }
 
 /// (v, 0...): a dim-vector in the first lanes.
@@ -97,15 +88,11 @@ inline Pack4<T> pack_twice(const Vec<T, 2>& v) {
     return Pack4<T>{v[0], v[1], v[0], v[1]};
 }
 
-/// Writes the four lanes to out[0..3].
+/// Writes the four lanes to out[0..3] (Double4's halves are contiguous too).
 template <class T>
 inline void store(const Pack4<T>& p, T* out) {
-    if constexpr (detail::split_pack<T>) {
-        std::memcpy(out, &p.lo, sizeof p.lo);
-        std::memcpy(out + 2, &p.hi, sizeof p.hi);
-    } else {
-        std::memcpy(out, &p, sizeof p);
-    }
+    static_assert(sizeof p == 4 * sizeof(T));
+    std::memcpy(out, &p, sizeof p);
 }
 
 /// Lanes first .. first + dim - 1 as a dim-vector.

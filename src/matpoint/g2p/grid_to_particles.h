@@ -136,10 +136,7 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& p
                         if constexpr (flip) dv += w * unpack<T, dim>(wdv[l]);
                     });
                     C *= inv_dx;
-                    if (with_C)
-                        p.C[i] = C;
-                    else
-                        p.div_v[i] = C.trace();
+                    p.set_velocity_gradient(i, C);
                 }
                 if constexpr (flip)
                     p.v[i] = r * (p.v[i] + dv) + (T(1) - r) * v_pic;

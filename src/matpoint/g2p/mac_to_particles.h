@@ -21,7 +21,6 @@ void mac_to_particles(const MacGrid<T, dim>& mac, const StepPlan<T, dim>& plan, 
     const T r = plan.flip_ratio;
     const T inv_dx = T(1) / mac.dx();
     const std::vector<char>& fluid = plan.projection_material;  // empty: every particle is fluid
-    const bool with_C = p.stores_C();  // else only tr C (particle_set.h)
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, p.size(), 256), [&](const tbb::blocked_range<std::size_t>& range) {
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
             if (!fluid.empty() && !fluid[std::size_t(p.material[i])]) continue;  // an MPM body
@@ -44,10 +43,7 @@ void mac_to_particles(const MacGrid<T, dim>& mac, const StepPlan<T, dim>& plan, 
                 v[a] = flip ? r * (v[a] + dv) + (T(1) - r) * v_pic : v_pic;
             }
             p.v[i] = v;
-            if (with_C)
-                p.C[i] = C;
-            else
-                p.div_v[i] = C.trace();
+            p.set_velocity_gradient(i, C);
         }
     });
 }

@@ -73,7 +73,6 @@ ParticleCheck update_particles(ParticleSet<T, dim>& p, const std::vector<Materia
     const auto& blocks = grid.particle_blocks();
     const Domain<T, dim>& domain = plan.domain;
     const T dx = grid.dx();
-    const bool with_C = p.stores_C();
     std::vector<ChunkCheck<T, dim>> checks(blocks.size());
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks.size()), [&](const auto& range) {
         for (std::size_t pb = range.begin(); pb != range.end(); ++pb) {
@@ -90,7 +89,7 @@ ParticleCheck update_particles(ParticleSet<T, dim>& p, const std::vector<Materia
                         p.F[i] = A * p.F[i];
                         p.J[i] = p.F[i].determinant();
                     } else {
-                        p.J[i] *= T(1) + dt * (with_C ? p.C[i].trace() : p.div_v[i]);
+                        p.J[i] *= T(1) + dt * p.divergence(i);
                     }
                     if (!std::isfinite(p.v[i].squaredNorm())) check.fail(i, ParticleFault::velocity);
                     else if (!J_in_bounds<Model>(mat, p.J[i])) check.fail(i, ParticleFault::J);

@@ -37,7 +37,14 @@ struct ParticleSet {
     /// Whether the full velocity gradient C is stored (else div_v).
     bool stores_C() const { return C.size() == x.size(); }
     /// tr C_p, from whichever of C and div_v is stored.
-    T divergence(std::size_t i) const { return div_v.empty() ? C[i].trace() : div_v[i]; }
+    T divergence(std::size_t i) const { return stores_C() ? C[i].trace() : div_v[i]; }
+    /// Stores the velocity gradient of particle i: C, or only its trace.
+    void set_velocity_gradient(std::size_t i, const Mat<T, dim>& grad_v) {
+        if (stores_C())
+            C[i] = grad_v;
+        else
+            div_v[i] = grad_v.trace();
+    }
 
     /// Keeps only tr C (see above).
     void drop_C() {
@@ -73,7 +80,7 @@ struct ParticleSet {
     void permute(const std::vector<std::uint32_t>& perm, std::vector<std::uint8_t>& visited) {
         const std::size_t n = perm.size();
         visited.assign(n, 0);
-        const bool with_F = !F.empty(), with_C = !C.empty();
+        const bool with_F = !F.empty(), with_C = stores_C();
         for (std::size_t start = 0; start < n; ++start) {
             if (visited[start] || perm[start] == start) continue;
             const Particle saved = get(start, with_F, with_C);

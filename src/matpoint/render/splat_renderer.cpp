@@ -421,8 +421,10 @@ std::array<std::uint8_t, 3> background_color(int y, int h, int dim) {
 }
 
 Image render_frame(const FrameData& f, const CacheScene& scene, const RenderSettings& s) {
-    if (s.width < 8 || s.height < 8 || s.width > 8192 || s.height > 8192)
-        throw InputError("--size: expected WxH between 8 and 8192, got " + std::to_string(s.width) + "x" +
+    if (s.width < min_canvas_side || s.height < min_canvas_side || s.width > max_canvas_side ||
+        s.height > max_canvas_side)
+        throw InputError("--size: expected WxH between " + std::to_string(min_canvas_side) + " and " +
+                         std::to_string(max_canvas_side) + ", got " + std::to_string(s.width) + "x" +
                          std::to_string(s.height));
     const Splats p = make_splats(f, scene, s);
     // Supersampling while the canvas stays under 32 M samples (16 bytes each: colour and depth).

@@ -35,6 +35,9 @@ struct CameraSpec {
 /// "auto", "AZ,EL" or "EX,EY,EZ,TX,TY,TZ"; throws InputError.
 CameraSpec parse_camera(const std::string& s);
 
+/// Canvas side limits [px] (--size).
+constexpr int min_canvas_side = 8, max_canvas_side = 8192;
+
 struct RenderSettings {
     int width = 960, height = 540;
     ColorBy color_by = ColorBy::material;
