@@ -18,11 +18,12 @@ namespace matpoint::test {
 inline constexpr double g = 9.81;
 
 /// A box of water of the material `material_json` filling [0, fluid_max] of the domain
-/// [0, domain_max], 2^dim particles per cell, gravity -g along the last axis (when `gravity`).
+/// [0, domain_max], 2^dim particles per cell, gravity -g along the last axis (when `gravity`);
+/// started (Simulation::start) unless `start` is false.
 template <int dim>
 inline Simulation<double, dim> fluid_box(const Vec<double, dim>& domain_max, double dx, const Vec<double, dim>& fluid_max,
                                          SolverSettings s, const std::string& material_json, bool gravity = true,
-                                         BoundaryMode walls = BoundaryMode::slip) {
+                                         BoundaryMode walls = BoundaryMode::slip, bool start = true) {
     Domain<double, dim> d;
     d.max = domain_max;
     d.boundary = walls;
@@ -32,6 +33,7 @@ inline Simulation<double, dim> fluid_box(const Vec<double, dim>& domain_max, dou
     const int mat = sim.add_material(test::material_from<dim>(material_json));
     test::add_body<dim>(sim, "water", mat, test::box<dim>(Vec<double, dim>::Zero(), fluid_max), double(1 << dim),
                         Vec<double, dim>::Zero());
+    if (start) sim.start();
     return sim;
 }
 
@@ -39,10 +41,10 @@ inline Simulation<double, dim> fluid_box(const Vec<double, dim>& domain_max, dou
 template <int dim>
 inline Simulation<double, dim> fluid_scene(const Vec<double, dim>& domain_max, double dx, const Vec<double, dim>& fluid_max,
                                            SolverSettings s, double viscosity = 0, bool gravity = true,
-                                           BoundaryMode walls = BoundaryMode::slip) {
+                                           BoundaryMode walls = BoundaryMode::slip, bool start = true) {
     std::ostringstream m;
     m << R"({"model": "incompressible_fluid", "density": 1000, "viscosity": )" << viscosity << "}";
-    return fluid_box<dim>(domain_max, dx, fluid_max, s, m.str(), gravity, walls);
+    return fluid_box<dim>(domain_max, dx, fluid_max, s, m.str(), gravity, walls, start);
 }
 
 /// The Taylor-Green vortex u = sin kx cos ky, v = -cos kx sin ky, k = pi, filling the closed unit
@@ -55,7 +57,7 @@ inline Vec<double, 2> taylor_green_mode(const Vec<double, 2>& x) {
 }
 inline Simulation<double, 2> taylor_green_scene(double dx, const SolverSettings& s, double viscosity) {
     Simulation<double, 2> sim = fluid_scene<2>(Vec<double, 2>(1, 1), dx, Vec<double, 2>(1, 1), s, viscosity, false,
-                                               BoundaryMode::slip);
+                                               BoundaryMode::slip, false);
     auto& p = sim.particles();
     const double k = taylor_green_k;
     for (std::size_t i = 0; i < p.size(); ++i) {
@@ -65,6 +67,7 @@ inline Simulation<double, 2> taylor_green_scene(double dx, const SolverSettings&
             k * std::sin(k * x) * std::sin(k * y), -k * std::cos(k * x) * std::cos(k * y);
     }
     sim.refresh_max_speed();
+    sim.start();
     return sim;
 }
 /// Least-squares amplitude A of v_p = A mode(x_p).
@@ -86,7 +89,8 @@ inline double standing_wave_omega(double L, double h) {
     return std::sqrt(g * k * std::tanh(k * h));
 }
 inline Simulation<double, 2> standing_wave_scene(double L, double h, double A, double dx, const SolverSettings& s) {
-    Simulation<double, 2> sim = fluid_scene<2>(Vec<double, 2>(L, 1.6 * h), dx, Vec<double, 2>(L, h), s);
+    Simulation<double, 2> sim = fluid_scene<2>(Vec<double, 2>(L, 1.6 * h), dx, Vec<double, 2>(L, h), s, 0, true,
+                                               BoundaryMode::slip, false);
     auto& p = sim.particles();
     const double k = taylor_green_k / L, omega = standing_wave_omega(L, h), q = A * omega / std::sinh(k * h);
     for (std::size_t i = 0; i < p.size(); ++i) {
@@ -96,6 +100,7 @@ inline Simulation<double, 2> standing_wave_scene(double L, double h, double A, d
             -q * k * std::sinh(k * y) * std::sin(k * x), q * k * std::cosh(k * y) * std::cos(k * x);
     }
     sim.refresh_max_speed();
+    sim.start();
     return sim;
 }
 /// The wave's signal: the mean height of the left quarter of the tank minus that of the right

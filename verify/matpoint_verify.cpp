@@ -78,7 +78,7 @@ struct RunInfo {
     std::string stages;
 };
 RunInfo info_of(Simulation<double, 2>& sim) {
-    const bool projection = sim.plan().projection && !sim.plan().mixed;
+    const bool projection = sim.sequence() == StepSequence::projection;
     return {sim.particles().size(), projection ? sim.active_cells() : sim.active_blocks(), sim.stages()};
 }
 
@@ -134,6 +134,7 @@ void bar(bool quick) {
             std::vector<double> t_cross;
             double prev = 2 * v0 / std::numbers::pi;
             const auto t0 = std::chrono::steady_clock::now();
+            sim.start();
             for (int k = 1; k <= samples; ++k) {
                 const double t = 2 * period * k / samples;
                 sim.advance_to(t);
@@ -174,6 +175,7 @@ void disk(bool quick) {
             sim.refresh_max_speed();
             const auto start = sim.totals();
             const auto t0 = std::chrono::steady_clock::now();
+            sim.start();
             sim.advance_to(1.0);
             const double wall = seconds_since(t0);
             const auto end = sim.totals();
@@ -197,6 +199,7 @@ void disks(bool quick) {
             const double p_one = 0.5 * start.mass * std::sqrt(0.02);
             const auto t0 = std::chrono::steady_clock::now();
             std::string failed;
+            sim.start();
             try {
                 sim.advance_to(3.0);
             } catch (const SimulationError& e) {
@@ -235,6 +238,7 @@ void column(bool quick) {
             if (f.K > 0)
                 for (std::size_t i = 0; i < p.size(); ++i) p.J[i] = 1 - rho * g * (H - p.x[i][1]) / f.K;
             const auto t0 = std::chrono::steady_clock::now();
+            sim.start();
             sim.advance_to(1.0);
             const double wall = seconds_since(t0);
             double e2 = 0, vmax = 0;
@@ -322,6 +326,7 @@ void wave(bool quick) {
                 const double t_end = (2.2 - 0.3 - x0) / c;
                 std::vector<double> ts, xs;
                 const auto t0 = std::chrono::steady_clock::now();
+                sim.start();
                 for (int k = 1; k <= 24; ++k) {
                     const double t = 0.01 + (t_end - 0.01) * k / 24;
                     sim.advance_to(t);
@@ -495,6 +500,7 @@ void stability(bool quick) {
                     R"(, "poisson_ratio": 0.3})"));
                 test::add_body<2>(sim, "block", mat, test::box<2>(Vec<double, 2>(0.2, 0.1), Vec<double, 2>(0.4, 0.3)), 4,
                                   Vec<double, 2>::Zero());
+                sim.start();
                 try {
                     sim.advance_to(0.3);
                 } catch (const SimulationError&) {

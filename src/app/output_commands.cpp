@@ -201,10 +201,11 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 int render_command(const std::vector<std::string>& args) {
     const OutputOptions o = parse_output_options(args, true);
     const auto limit = thread_limit(o.threads);
-    const CacheScene scene = read_cache_scene(o.dir);
-    const std::vector<int> frames = select_frames(o.frames, scene.frames);
+    // Before the cache is read: a missing ffmpeg is bad input however the folder looks.
     if (!o.video.empty() && !on_path("ffmpeg"))
         throw InputError("--video: ffmpeg is not installed (apt-get install ffmpeg; scripts/run installs it)");
+    const CacheScene scene = read_cache_scene(o.dir);
+    const std::vector<int> frames = select_frames(o.frames, scene.frames);
     create_folder(o.out);
     const auto t0 = std::chrono::steady_clock::now();
     FrameReader reader{scene.path, {}};

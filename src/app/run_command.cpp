@@ -67,7 +67,7 @@ constexpr int max_retries = 4;  ///< --on-instability retry: halvings of dt per 
 constexpr const char* usage =
     "usage: matpoint COMMAND [options]   (matpoint COMMAND --help for each)\n"
     "  run SCENE.json [--out DIR] [--force] [--set /json/pointer=VALUE]... [--threads N] [--quiet]\n"
-    "      [--on-instability stop|retry] [--checkpoint-every K]\n"
+    "      [--on-instability stop|retry] [--checkpoint-every K] [--strict-solves]\n"
     "  resume DIR [--threads N]          continue a stopped or killed run from its checkpoint\n"
     "  validate SCENE.json [--set ...]   check everything without simulating\n"
     "  bench SCENE.json [--steps N] [--threads N]   throughput and time per stage\n"
@@ -83,7 +83,7 @@ constexpr const char* usage =
 
 constexpr const char* run_help =
     "usage: matpoint run SCENE.json [--out DIR] [--force] [--set /json/pointer=VALUE]... [--threads N] [--quiet]\n"
-    "                    [--on-instability stop|retry] [--checkpoint-every K]\n"
+    "                    [--on-instability stop|retry] [--checkpoint-every K] [--strict-solves]\n"
     "Simulates SCENE and writes DIR/particles.h5, particles.xdmf, stats.csv, scene.resolved.json\n"
     "(DIR defaults to out/<scene name>); a DIR holding an earlier run's output is only overwritten\n"
     "with --force. --set replaces the value at a JSON pointer before validation;\n"
@@ -94,9 +94,12 @@ constexpr const char* run_help =
     "--on-instability stop (default) exits 3 at the first failure, retry redoes the frame from its start\n"
     "with dt halved (up to 4 times; the smaller dt is kept), then stops. --checkpoint-every K writes\n"
     "DIR/checkpoint.h5 every K frames (default: every frame once the run is estimated to take over a\n"
-    "minute; 0: never) for `matpoint resume DIR`.\n";
+    "minute; 0: never) for `matpoint resume DIR`. A linear solve (pressure, volume correction,\n"
+    "viscosity) that stops at its iteration limit is logged once per frame with its residual and counted\n"
+    "in stats.csv (solves_at_limit); --strict-solves makes it a failure (exit 3).\n";
 constexpr const char* resume_help =
     "usage: matpoint resume DIR [--threads N] [--quiet] [--on-instability retry] [--checkpoint-every K]\n"
+    "                           [--strict-solves]\n"
     "Continues the stopped, interrupted or killed run in DIR from its last checkpoint (DIR/checkpoint.h5,\n"
     "or from the start where none was written), with the scene and options it was started with; frames\n"
     "after the checkpoint are written again. The final frame is bit for bit the uninterrupted run's.\n";
@@ -145,19 +148,20 @@ struct Progress {
     }
 };
 
+/// The stats.csv row of a frame; ps: the projection's solves over the frame.
 template <class T, int dim>
-std::vector<double> stats_values(Simulation<T, dim>& sim, const StepSummary& s, double wall) {
+std::vector<double> stats_values(const Simulation<T, dim>& sim, const StepSummary& s, double wall, const ProjectionStats& ps) {
     const Totals<T, dim> t = sim.totals();
     std::vector<double> v = {double(sim.time()), double(s.steps), s.dt_min, s.dt_max, wall,
                              double(sim.particles().size()), t.mass};
     for (int a = 0; a < dim; ++a) v.push_back(t.momentum[a]);
     v.push_back(t.kinetic_energy);
     for (int a = 0; a < t.angular_momentum.size(); ++a) v.push_back(t.angular_momentum[a]);
-    const ProjectionStats ps = sim.take_projection_stats();
     v.push_back(ps.pressure_iterations);
     v.push_back(ps.pressure_residual);
     v.push_back(ps.viscosity_iterations);
     v.push_back(sim.projection() ? sim.fluid_volume() : 0.0);
+    v.push_back(ps.at_limit);
     return v;
 }
 
@@ -168,6 +172,7 @@ void write_run_record(const fs::path& out, const RunOptions& o, const std::strin
                         {"scene", scene},
                         {"on_instability", o.retry ? "retry" : "stop"},
                         {"checkpoint_every", o.checkpoint_every},
+                        {"strict_solves", o.strict_solves},
                         {"finished", finished}};
     const fs::path path = out / "run.json", tmp = out / "run.json.tmp";
     {
@@ -186,6 +191,7 @@ void write_run_record(const fs::path& out, const RunOptions& o, const std::strin
 template <int dim, class T>
 int run_loaded(LoadedScene<dim, T>& scene, const RunOptions& o, const fs::path& out, int first) {
     Simulation<T, dim>& sim = *scene.sim;
+    sim.set_strict_solves(o.strict_solves);
     std::vector<std::string> material_names;
     for (const auto& m : sim.materials()) material_names.push_back(m.name);
     std::vector<std::string> body_names;
@@ -210,7 +216,7 @@ int run_loaded(LoadedScene<dim, T>& scene, const RunOptions& o, const fs::path& 
                                                       material_names, body_names);
         stats = std::make_unique<StatsWriter>((out / "stats.csv").string(), dim);
         cache->write_frame(0, make_frame_data(sim.particles(), 0.0));
-        stats->write_row(0, stats_values(sim, StepSummary{}, 0.0));
+        stats->write_row(0, stats_values(sim, StepSummary{}, 0.0, ProjectionStats{}));
     }
     write_run_record(out, o, scene.info.file, false);
 
@@ -251,8 +257,13 @@ int run_loaded(LoadedScene<dim, T>& scene, const RunOptions& o, const fs::path& 
         const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         total_steps += s.steps;
         total_wall += wall;
+        const ProjectionStats solves = sim.take_projection_stats();
+        if (solves.at_limit > 0)  // never silent: once per frame
+            std::fprintf(stderr, "%smatpoint: frame %d: %d linear solve%s stopped at the iteration limit; first: %s\n",
+                         !o.quiet && progress.tty ? "\n" : "", f, solves.at_limit, solves.at_limit > 1 ? "s" : "",
+                         solves.limit_message().c_str());
         cache->write_frame(f, make_frame_data(sim.particles(), double(sim.time())));
-        stats->write_row(f, stats_values(sim, s, wall));
+        stats->write_row(f, stats_values(sim, s, wall, solves));
         if (g_interrupted.load()) {
             // The last frame holds the state where the step ended (its time is not a frame time);
             // resume goes back to the last checkpoint, which is at a frame time.
@@ -275,8 +286,8 @@ int run_loaded(LoadedScene<dim, T>& scene, const RunOptions& o, const fs::path& 
                 "%ld steps in %.2f s, %.3g particle-steps/s\n",
                 frames + 1, sim.particles().size(), out.string().c_str(), total_steps, total_wall, rate);
     std::string active = std::to_string(sim.active_blocks()) + " grid blocks";
-    if (sim.plan().projection && !sim.plan().mixed) active = std::to_string(sim.active_cells()) + " MAC cells";
-    else if (sim.plan().mixed) active += ", " + std::to_string(sim.active_cells()) + " MAC cells";
+    if (sim.sequence() == StepSequence::projection) active = std::to_string(sim.active_cells()) + " MAC cells";
+    else if (sim.sequence() == StepSequence::mpm_then_projection) active += ", " + std::to_string(sim.active_cells()) + " MAC cells";
     std::printf("  stages: %s\n  active at the end: %s\n", sim.stages().c_str(), active.c_str());
     return 0;
 }
@@ -318,6 +329,8 @@ int parse_run_options(const std::vector<std::string>& args, std::size_t first, R
             o.quiet = true;
         } else if (a == "--force") {
             o.force = true;
+        } else if (a == "--strict-solves") {
+            o.strict_solves = true;
         } else if (a == "--on-instability") {
             const std::string& v = value("--on-instability");
             if (v != "stop" && v != "retry") throw InputError("--on-instability: expected stop or retry, got " + v);
@@ -382,6 +395,7 @@ int resume_run(const std::string& dir, const RunOptions& cli) {
     // the blow-up that stopped it).
     RunOptions o = cli;
     o.retry = cli.retry || record.value("on_instability", "stop") == "retry";
+    o.strict_solves = cli.strict_solves || record.value("strict_solves", false);
     if (cli.checkpoint_every < 0) o.checkpoint_every = record.value("checkpoint_every", -1);
     if (record.value("finished", false)) {
         std::printf("matpoint: %s: the run is complete; nothing to resume\n", dir.c_str());
@@ -413,6 +427,31 @@ int resume_run(const std::string& dir, const RunOptions& cli) {
         scene);
 }
 
+/// The grids of the first step, built for real (their size, not a guess): one P2G of the MPM
+/// bodies, the MAC cells around the projection fluid. Returns bytes and "N blocks M MiB".
+template <class T, int dim>
+std::pair<double, std::string> first_grid_size(Simulation<T, dim>& sim) {
+    double bytes = 0;
+    std::string text;
+    if (sim.mpm()) {
+        sim.transfer_to_grid(0.0);
+        bytes = double(sim.grid().node_count()) * double(grid_bytes_per_node<T, dim>());
+        text = std::to_string(sim.grid().block_count()) + " blocks " + format_number(bytes / 1048576.0) + " MiB";
+    }
+    if (sim.projection_solver()) {
+        MacGrid<T, dim> mac(sim.domain().min, sim.domain().max, sim.dx());
+        std::vector<Vec<T, dim>> xs;
+        const MaterialMask& fluid = sim.projection_solver()->materials_owned();
+        for (std::size_t i = 0; i < sim.particles().size(); ++i)
+            if (fluid.contains(sim.particles().material[i])) xs.push_back(sim.particles().x[i]);
+        dispatch_kernel(sim.plan().kernel, [&](auto kernel) { mac.rebuild(xs, decltype(kernel)::support); });
+        const double mac_bytes = double(mac.size()) * double(mac_bytes_per_cell<T, dim>());
+        bytes += mac_bytes;
+        text += (text.empty() ? "" : ", ") + std::to_string(mac.size()) + " MAC cells " + format_number(mac_bytes / 1048576.0) + " MiB";
+    }
+    return {bytes, text};
+}
+
 int validate_scene(const RunOptions& o) {
     AnyScene scene = load_scene(o.scene, o.overrides);
     std::visit(
@@ -436,16 +475,13 @@ int validate_scene(const RunOptions& o) {
                 std::printf("  material %-12s stable dt %s s (wave speed %s m/s)\n", m.name.c_str(),
                             format_number(m.stable_dt(sim.dx(), sim.solver().cfl)).c_str(),
                             format_number(m.wave_speed()).c_str());
-            // One P2G builds the real grid: its size, not a guess.
-            sim.transfer_to_grid(0.0);
             const double particle_bytes = double(p.size()) * double(particle_bytes_per_particle<T, dim>(sim.stores_F(), sim.stores_C()));
-            const double grid_bytes = double(sim.grid().node_count()) * double(grid_bytes_per_node<T, dim>());
+            const auto [grid_bytes, grid_text] = first_grid_size(sim);
             const double dt = sim.next_dt(s.info.end_time);
-            std::printf("  memory about %s MiB (particles %s MiB = %zu bytes each, grid %zu blocks %s MiB)\n",
+            std::printf("  memory about %s MiB (particles %s MiB = %zu bytes each, grid %s)\n",
                         format_number((particle_bytes + grid_bytes) / 1048576.0).c_str(),
                         format_number(particle_bytes / 1048576.0).c_str(),
-                        particle_bytes_per_particle<T, dim>(sim.stores_F(), sim.stores_C()), sim.grid().block_count(),
-                        format_number(grid_bytes / 1048576.0).c_str());
+                        particle_bytes_per_particle<T, dim>(sim.stores_F(), sim.stores_C()), grid_text.c_str());
             std::printf("  first dt %s s: about %s steps to t = %s s (more if the flow speeds up), %d frames\n",
                         format_number(dt).c_str(), format_number(std::ceil(s.info.end_time / dt)).c_str(),
                         format_number(s.info.end_time).c_str(),
@@ -491,7 +527,7 @@ int bench_scene(const RunOptions& o) {
             const T far = T(1e30);
             for (int k = 0; k < 3; ++k) sim.advance_one_step(sim.next_dt(far));  // warm-up: caches, allocations
             sim.reset_stage_times();
-            const std::size_t reorders0 = sim.grid().reorder_count();
+            const std::size_t reorders0 = sim.mpm() ? sim.grid().reorder_count() : 0;
             const auto t0 = std::chrono::steady_clock::now();
             for (int k = 0; k < o.steps; ++k) sim.advance_one_step(sim.next_dt(far));
             const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -500,11 +536,11 @@ int bench_scene(const RunOptions& o) {
             const double per = 1e9 / (n * o.steps);  // s -> ns per particle-step
             struct rusage ru;
             getrusage(RUSAGE_SELF, &ru);
-            std::printf("%s: %zu particles, %zu grid blocks, %d steps, %d threads\n", o.scene.c_str(),
-                        sim.particles().size(), sim.grid().block_count(), o.steps,
+            std::printf("%s: %zu particles, %zu grid blocks, %zu MAC cells, %d steps, %d threads\n", o.scene.c_str(),
+                        sim.particles().size(), sim.active_blocks(), sim.active_cells(), o.steps,
                         int(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)));
             std::printf("  %.3g particle-steps/s (%.1f ns per particle-step); particles reordered on %zu of %d steps\n",
-                        n * o.steps / wall, wall * per, sim.grid().reorder_count() - reorders0, o.steps);
+                        n * o.steps / wall, wall * per, (sim.mpm() ? sim.grid().reorder_count() : 0) - reorders0, o.steps);
             std::printf("  ns per particle: sort %.1f, p2g (with stress) %.1f, grid update %.1f, g2p %.1f, particle update %.1f\n",
                         t.sort * per, t.p2g * per, t.grid * per, t.g2p * per, t.particles * per);
             long pages = 0, resident = 0;
@@ -513,10 +549,12 @@ int bench_scene(const RunOptions& o) {
                 std::fclose(f);
             }
             const double rss = double(resident) * double(sysconf(_SC_PAGE_SIZE));
-            std::printf("  memory: particles %zu bytes each, grid %.0f bytes per particle (%zu nodes); process resident "
-                        "%.1f MiB (%.0f bytes per particle), peak %.1f MiB\n",
-                        particle_bytes_per_particle<T, dim>(sim.stores_F(), sim.stores_C()),
-                        double(sim.grid().node_count() * grid_bytes_per_node<T, dim>()) / n, sim.grid().node_count(),
+            const std::size_t nodes = sim.mpm() ? sim.grid().node_count() : 0;
+            const double grid_bytes = double(nodes * grid_bytes_per_node<T, dim>() + sim.active_cells() * mac_bytes_per_cell<T, dim>());
+            std::printf("  memory: particles %zu bytes each, grid %.0f bytes per particle (%zu nodes, %zu MAC cells); process "
+                        "resident %.1f MiB (%.0f bytes per particle), peak %.1f MiB\n",
+                        particle_bytes_per_particle<T, dim>(sim.stores_F(), sim.stores_C()), grid_bytes / n, nodes,
+                        sim.active_cells(),
                         rss / 1048576.0, rss / n, double(ru.ru_maxrss) / 1024.0);
         },
         scene);

@@ -14,7 +14,8 @@ struct RunOptions {
     int threads = 0;  ///< 0: all cores
     bool quiet = false;
     bool force = false;  ///< run: overwrite the output of an earlier run in DIR
-    bool retry = false;  ///< --on-instability retry: redo a failed frame with dt halved, up to 4 times
+    bool retry = false;
+    bool strict_solves = false;  ///< --strict-solves: a linear solve stopped at its iteration limit fails the run (exit 3)  ///< --on-instability retry: redo a failed frame with dt halved, up to 4 times
     int checkpoint_every = -1;  ///< frames between checkpoints; 0 never; -1 every frame once a run is estimated > 60 s
     bool help = false;
     int steps = 100;  ///< bench

@@ -17,8 +17,6 @@ typename Model::Params params_for() {
     typename Model::Params p;
     if constexpr (requires { p.kappa; }) {
         p.kappa = 2.0e5;
-    } else if constexpr (!requires { p.mu; }) {
-        p.viscosity = 1e-3;  // incompressible_fluid: no elastic response at all
     } else {
         p.mu = 3.0e4;
         p.lambda = 7.0e4;

@@ -7,6 +7,8 @@
 #include <random>
 
 #include "../helpers.h"
+#include "matpoint/g2p/grid_to_particles.h"
+#include "matpoint/p2g/particles_to_grid.h"
 
 using namespace matpoint;
 
@@ -56,6 +58,7 @@ Simulation<double, dim> random_particles(KernelType kernel, Transfer transfer, s
         p.J[i] = p.F[i].determinant();
         p.x[i] += Vec<double, dim>::NullaryExpr([&] { return 0.01 * u(rng); });
     }
+    sim.start();
     return sim;
 }
 
@@ -92,13 +95,19 @@ TEST_CASE("p2g/g2p: an APIC round trip keeps angular momentum to round-off", "[p
         Simulation<double, dim> sim = random_particles<dim>(kernel, Transfer::apic, rng);
         for (auto& F : sim.particles().F) F.setIdentity();  // no internal force: pure transfer
         const Totals<double, dim> before = sim.totals();
-        sim.transfer_to_grid(0.0);
-        // Grid momentum -> velocity (what the grid update does, without forces)
-        auto& g = sim.grid();
-        for (std::size_t i = 0; i < g.node_count(); ++i)
-            g.velocity()[i] = g.mass()[i] > 0 ? Vec<double, dim>(g.velocity()[i] / g.mass()[i]) : Vec<double, dim>::Zero();
-        const GridTotals<dim> grid = grid_totals(g, false);
-        sim.transfer_to_particles();
+        // The stages on their own: P2G, grid momentum -> velocity (the grid update without
+        // forces), G2P.
+        SparseGrid<double, dim> g(sim.domain().min, sim.dx());
+        GridTotals<dim> grid;
+        dispatch_kernel(kernel, [&](auto k) {
+            using Kernel = decltype(k);
+            g.rebuild(sim.particles(), k, false);
+            particles_to_grid<Kernel>(sim.particles(), sim.materials(), MaterialMask{}, sim.plan(), 0.0, g);
+            for (std::size_t i = 0; i < g.node_count(); ++i)
+                g.velocity()[i] = g.mass()[i] > 0 ? Vec<double, dim>(g.velocity()[i] / g.mass()[i]) : Vec<double, dim>::Zero();
+            grid = grid_totals(g, false);
+            grid_to_particles<Kernel>(g, MaterialMask{}, sim.plan(), sim.particles());
+        });
         const Totals<double, dim> after = sim.totals();
         INFO("dim " << dim << " kernel " << int(kernel));
         CHECK((grid.angular - before.angular_momentum).norm() < 1e-13 * before.mass);

@@ -39,6 +39,7 @@ TEST_CASE("checks: J past a material's J_max stops the step and names the bounds
         sim.particles().C[i] = 5.0 * Mat<double, 2>::Identity();
     }
     sim.refresh_max_speed();
+    sim.start();
     const std::string m = failure(sim, 0.1);
     INFO(m);
     CHECK(m.find("(body \"ball\", neo_hookean): J = 1.05") != std::string::npos);
@@ -66,6 +67,7 @@ TEST_CASE("checks: a particle stepping more than a cell past the walls stops the
     // 2000 m/s: 2 m, a hundred cells, in one step (a CFL number of 100).
     test::add_body<2>(sim, "bullet", mat, test::box<2>(Vec<double, 2>(0.4, 0.4), Vec<double, 2>(0.5, 0.5)), 4,
                       Vec<double, 2>(2000.0, 0.0));
+    sim.start();
     const std::string m = failure(sim, 1.0);
     INFO(m);
     CHECK(m.rfind("step 1, t=0.001 s, particle ", 0) == 0);
@@ -78,6 +80,7 @@ TEST_CASE("checks: energy the step did not account for is caught at the next ste
     const int mat = sim.add_material(test::material_from<2>(std::string(jelly) + "}", "jelly"));
     test::add_body<2>(sim, "block", mat, test::box<2>(Vec<double, 2>(0.3, 0.5), Vec<double, 2>(0.6, 0.7)), 4,
                       Vec<double, 2>::Zero());
+    sim.start();
     REQUIRE(failure(sim, 0.1) == "");  // falling: kinetic energy from the potential only
     const double kinetic = sim.totals().kinetic_energy;
     REQUIRE(kinetic > 0);
@@ -106,6 +109,7 @@ TEST_CASE("checks: colliding disks [Sulsky et al. 1994] stay inside the energy b
         test::add_body<2>(sim, "a", mat, test::sphere<2>(Vec<double, 2>(0.3, 0.3), 0.15), 4, Vec<double, 2>(0.2, 0.2));
         test::add_body<2>(sim, "b", mat, test::sphere<2>(Vec<double, 2>(0.7, 0.7), 0.15), 4, Vec<double, 2>(-0.2, -0.2));
         INFO(to_string(t));
+        sim.start();
         CHECK(failure(sim, 0.8) == "");
         CHECK(sim.energy_budget().active);
         // The budget is the start's kinetic energy: no gravity, no moving colliders.

@@ -60,6 +60,7 @@ TEST_CASE("failure modes: the linear kernel's cell-crossing noise against the qu
         test::add_body<2>(sim, "block", mat, test::box<2>(Vec<double, 2>(0.3, 0.15), Vec<double, 2>(0.7, 0.35)), 4,
                           Vec<double, 2>::Zero());
         std::string failed;
+        sim.start();
         try {
             sim.advance_to(0.4);  // falls 0.15 m (0.17 s), then bounces on the floor
         } catch (const SimulationError& e) {
@@ -101,6 +102,7 @@ TEST_CASE("failure modes: FLIP 1.0 keeps energy but grows velocity noise, PIC di
         for (std::size_t i = 0; i < p.size(); ++i) p.v[i] = 2.0 * Vec<double, 2>(-(p.x[i] - c)[1], (p.x[i] - c)[0]);
         sim.refresh_max_speed();
         const double E0 = sim.totals().kinetic_energy;
+        sim.start();
         sim.advance_to(1.0);
         double I = 0, L = 0, M = 0;
         Vec<double, 2> com = Vec<double, 2>::Zero();
@@ -147,6 +149,7 @@ TEST_CASE("failure modes: extreme compression inverts particles, neo-Hookean sto
                           Vec<double, 2>(0, -30.0));
         double J_min = 1;
         std::string failed;
+        sim.start();
         try {
             for (int k = 0; k < 100; ++k) {
                 sim.advance_one_step(8e-4);
@@ -186,6 +189,7 @@ TEST_CASE("failure modes: a weakly compressible fluid with a small bulk modulus 
                           Vec<double, 2>::Zero());
         // Released at J = 1 the column rings about its static state (acoustic period 4 h / c:
         // 0.11 s and 0.036 s): average the bottom layer's compression over 0.1 .. 0.3 s.
+        sim.start();
         sim.advance_to(0.1);
         double c = 0;
         int n = 0;

@@ -228,6 +228,7 @@ TEST_CASE("projection: an MPM block sinking into projection water raises its lev
         }
         return sum / n;
     };
+    sim.start();
     const double before = level();
     const double V0 = sim.fluid_volume();
     double after = 0;

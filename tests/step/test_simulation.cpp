@@ -49,6 +49,7 @@ void free_fall(Transfer transfer) {
     const Vec<double, dim> c0 = centre_of_mass(sim);
     const int n = 200;
     const double dt = 1e-3;
+    sim.start();
     for (int k = 0; k < n; ++k) sim.advance_one_step(dt);
     const double t = n * dt;
     // Discrete symplectic Euler: v_k = k g dt, x_n = x_0 + g dt^2 n (n + 1) / 2.
@@ -81,6 +82,7 @@ TEST_CASE("rest: an elastic block without gravity stays at rest (max |v| < 1e-9 
         const int mat = sim.add_material(test::material_from<dim>(material));
         test::add_body<dim>(sim, "block", mat, test::box<dim>(Vec<double, dim>::Constant(0.3), Vec<double, dim>::Constant(0.6)),
                             4, Vec<double, dim>::Zero());
+        sim.start();
         for (int k = 0; k < 100; ++k) sim.advance_one_step(sim.next_dt(1.0));
         double vmax = 0;
         for (const auto& v : sim.particles().v) vmax = std::max(vmax, v.norm());
@@ -109,6 +111,7 @@ TEST_CASE("spinning disk: PIC loses angular momentum measurably, APIC keeps it [
         }
         sim.refresh_max_speed();
         const double L0 = sim.totals().angular_momentum[0];
+        sim.start();
         sim.advance_to(0.5);
         return sim.totals().angular_momentum[0] / L0;
     };
@@ -126,6 +129,7 @@ TEST_CASE("neo-Hookean inversion stops the run with step, time, particle, body a
     const int mat = sim.add_material(test::material_from<2>(jelly, "jelly"));
     test::add_body<2>(sim, "cube", mat, test::box<2>(Vec<double, 2>(0.3, 0.0), Vec<double, 2>(0.6, 0.3)), 4,
                       Vec<double, 2>(0, -30.0));
+    sim.start();
     try {
         sim.advance_to(2.0);
         FAIL("expected SimulationError");
@@ -156,6 +160,7 @@ TEST_CASE("determinism: bitwise identical particles for 1, 2 and 8 threads and b
                             Vec<double, dim>::Zero());
         test::add_body<dim>(sim, "water", water, test::box<dim>(Vec<double, dim>::Zero(), Vec<double, dim>::Constant(0.4)),
                             4, Vec<double, dim>::Zero());
+        sim.start();
         sim.advance_to(0.05);
         std::vector<double> out;
         const auto& p = sim.particles();
@@ -281,6 +286,7 @@ TEST_CASE("wall friction: a block sliding on the floor decelerates at mu g [Coul
     test::add_body<2>(sim, "block", mat, test::box<2>(Vec<double, 2>(0.1, 0.0), Vec<double, 2>(0.3, 0.1)), 4,
                       Vec<double, 2>(v0, 0));
     auto vx = [&] { return sim.totals().momentum[0] / sim.totals().mass; };
+    sim.start();
     sim.advance_to(0.1);
     const double v1 = vx();
     sim.advance_to(0.3);
@@ -303,6 +309,7 @@ TEST_CASE("wall modes: sticky stops, slip slides without friction", "[long][step
             R"({"model": "neo_hookean", "density": 1000, "youngs_modulus": 1e7, "poisson_ratio": 0.2})"));
         test::add_body<2>(sim, "block", mat, test::box<2>(Vec<double, 2>(0.1, 0.0), Vec<double, 2>(0.3, 0.1)), 4,
                           Vec<double, 2>(1.0, 0));
+        sim.start();
         sim.advance_to(0.2);
         return sim.totals().momentum[0] / sim.totals().mass;
     };
@@ -319,6 +326,7 @@ TEST_CASE("fluid particles keep J only: F is dropped when no material uses it", 
     test::add_body<3>(sim, "water", water, test::box<3>(Vec<double, 3>::Zero(), Vec<double, 3>::Constant(0.4)), 8,
                       Vec<double, 3>::Zero());
     const double m0 = sim.totals().mass;
+    sim.start();
     sim.advance_to(0.05);
     CHECK(sim.particles().F.empty());
     CHECK(!sim.stores_F());
@@ -351,6 +359,7 @@ TEST_CASE("fluid particles under PIC/FLIP keep tr C only, and move exactly as wi
             test::add_body<2>(sim, "block", block, test::box<2>(Vec<double, 2>(0.75, 0.7), Vec<double, 2>(0.9, 0.85)), 4,
                               Vec<double, 2>::Zero());
         }
+        sim.start();
         for (int k = 0; k < 150; ++k) sim.advance_one_step(s.fixed_dt);
         return sim;
     };
@@ -390,6 +399,7 @@ TEST_CASE("precision: the float instantiation falls like the double one, scenes 
         const auto xs = sample_shape(test::box<3>(Vec<double, 3>(0.4, 0.7, 0.4), Vec<double, 3>(0.6, 0.9, 0.6)), 0.05, 8);
         const int body = sim.add_body("block", mat);
         for (const auto& x : xs) sim.particles().push_back(x.cast<T>(), Vec<T, 3>::Zero(), T(1e-3), T(1), mat, body);
+        sim.start();
         for (int k = 0; k < 200; ++k) sim.advance_one_step(T(1e-3));
         double y = 0;
         for (const auto& x : sim.particles().x) y += double(x[1]);
@@ -424,6 +434,7 @@ TEST_CASE("sparse grid: the same particles in a domain 8x larger touch the same 
         const int mat = sim.add_material(test::material_from<3>(jelly));
         test::add_body<3>(sim, "b", mat, test::box<3>(Vec<double, 3>::Constant(0.1), Vec<double, 3>::Constant(0.3)), 8,
                           Vec<double, 3>::Zero());
+        sim.start();
         sim.advance_one_step(1e-4);
         return std::pair{sim.grid().block_count(), sim.grid().node_count()};
     };

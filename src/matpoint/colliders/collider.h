@@ -15,7 +15,7 @@
 
 #include "matpoint/core/types.h"
 #include "matpoint/geometry/shapes.h"
-#include "matpoint/step/plan.h"
+#include "matpoint/core/settings.h"
 
 namespace matpoint {
 

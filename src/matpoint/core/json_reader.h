@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "matpoint/core/errors.h"
+#include "matpoint/core/settings.h"
 
 namespace matpoint {
 
@@ -45,6 +46,16 @@ public:
     std::string string_or(const std::string& key, const std::string& fallback);
     /// One of choices; the error lists them.
     std::string choice(const std::string& key, std::initializer_list<const char*> choices, const char* fallback);
+    /// One of the names of a table (core/settings.h), as its value; `fallback` where the key is absent
+    /// (none: required).
+    template <class E, std::size_t N>
+    E choice(const std::string& key, const NameTable<E, N>& table, std::optional<E> fallback) {
+        const std::string v = fallback ? string_or(key, name_of(table, *fallback)) : string(key);
+        if (const std::optional<E> e = value_of(table, v)) return *e;
+        std::string known;
+        for (const std::string& n : names_of(table)) known += (known.empty() ? "" : ", ") + n;
+        fail(key, "unknown value \"" + v + "\" (known: " + known + ")");
+    }
     /// An array of exactly n numbers.
     std::vector<double> numbers(const std::string& key, std::size_t n);
 

@@ -14,21 +14,24 @@
 #include "matpoint/core/pack4.h"
 #include "matpoint/grid/sparse_grid.h"
 #include "matpoint/kernels/bspline.h"
+#include "matpoint/core/settings.h"
+#include "matpoint/particles/material_runs.h"
 #include "matpoint/particles/particle_set.h"
-#include "matpoint/step/plan.h"
 
 namespace matpoint {
 
-/// Flip: the FLIP blend (compile-time, so that the node loop carries no flag).
-template <class Kernel, bool Flip, class T, int dim>
-void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& plan, ParticleSet<T, dim>& p) {
+/// Flip: the FLIP blend (compile-time, so that the node loop carries no flag). Path: the packed
+/// stencil sums (B-splines), or the per-node reference. Only the particles of the materials in
+/// `mpm` are gathered to.
+template <class Kernel, bool Flip, TransferPath Path, class T, int dim>
+void grid_to_particles(const SparseGrid<T, dim>& grid, const MaterialMask& mpm, const StepPlan<T, dim>& plan,
+                       ParticleSet<T, dim>& p) {
     const T inv_dx = grid.inv_dx();
     constexpr bool flip = Flip;
     const T r = plan.flip_ratio;
     const auto& v = grid.velocity();
     const auto& v_old = grid.old_velocity();
     const auto& blocks = grid.particle_blocks();
-    const std::vector<char>& skip = plan.projection_material;
     const bool with_C = p.stores_C();  // else only tr C (particle_set.h)
     constexpr int WS = window_size<Kernel, dim>();
     constexpr int W = window_width<Kernel>();
@@ -52,10 +55,10 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& p
                 if constexpr (flip) wdv[l] = pack<T, dim>(Vec<T, dim>(v[n] - v_old[n]));
             });
             for (std::uint32_t i = blocks[pb].begin; i < blocks[pb].end; ++i) {
-                if (!skip.empty() && skip[std::size_t(p.material[i])]) continue;  // projection fluid
+                if (!mpm.contains(p.material[i])) continue;  // another solver's particle
                 const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
                 Vec<T, dim> v_pic, dv = Vec<T, dim>::Zero();
-                if constexpr (Kernel::mls) {
+                if constexpr (Kernel::mls && Path == TransferPath::packed) {
                     // Separable sums over the rows of the stencil (x fastest): with integer offsets o,
                     // B = sum w v o^T, and C = D^-1 sum w v (x_i - x_p)^T = D^-1 dx (B - v_pic frac^T).
                     // C is formed in packs and written once: an Eigen C written element by element
@@ -131,7 +134,7 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& p
                     grid.for_each_window_stencil_node(pb, s, [&](int l, T w, const Vec<T, dim>&, const IVec<dim>& o) {
                         const Vec<T, dim> vn = unpack<T, dim>(wv[l]);
                         v_pic += w * vn;
-                        const Vec<T, dim> g = s.weight_gradient(o);
+                        const Vec<T, dim> g = s.gradient_weight(o);
                         for (int b = 0; b < dim; ++b) C.col(b) += vn * g[b];
                         if constexpr (flip) dv += w * unpack<T, dim>(wdv[l]);
                     });
@@ -151,12 +154,14 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& p
 
 namespace matpoint {
 
-template <class Kernel, class T, int dim>
-void grid_to_particles(const SparseGrid<T, dim>& grid, const StepPlan<T, dim>& plan, ParticleSet<T, dim>& p) {
+/// G2P to the particles of the materials in `mpm` from the grid of this step.
+template <class Kernel, TransferPath Path = TransferPath::packed, class T, int dim>
+void grid_to_particles(const SparseGrid<T, dim>& grid, const MaterialMask& mpm, const StepPlan<T, dim>& plan,
+                       ParticleSet<T, dim>& p) {
     if (plan.transfer == Transfer::flip)
-        grid_to_particles<Kernel, true>(grid, plan, p);
+        grid_to_particles<Kernel, true, Path>(grid, mpm, plan, p);
     else
-        grid_to_particles<Kernel, false>(grid, plan, p);
+        grid_to_particles<Kernel, false, Path>(grid, mpm, plan, p);
 }
 
 }  // namespace matpoint

@@ -7,23 +7,25 @@
 ///         stored as row a of C [Jiang et al. 2015, sec. 6]
 #include <tbb/parallel_for.h>
 
+#include "matpoint/core/settings.h"
 #include "matpoint/grid/mac_grid.h"
+#include "matpoint/grid/mac_stencil.h"
 #include "matpoint/kernels/bspline.h"
-#include "matpoint/p2g/particles_to_mac.h"
+#include "matpoint/particles/material_runs.h"
 #include "matpoint/particles/particle_set.h"
-#include "matpoint/step/plan.h"
 
 namespace matpoint {
 
+/// G2P to the particles of the materials in `fluid`.
 template <class Kernel, class T, int dim>
-void mac_to_particles(const MacGrid<T, dim>& mac, const StepPlan<T, dim>& plan, ParticleSet<T, dim>& p) {
+void mac_to_particles(const MacGrid<T, dim>& mac, const MaterialMask& fluid, const StepPlan<T, dim>& plan,
+                      ParticleSet<T, dim>& p) {
     const bool flip = plan.transfer == Transfer::flip;
     const T r = plan.flip_ratio;
     const T inv_dx = T(1) / mac.dx();
-    const std::vector<char>& fluid = plan.projection_material;  // empty: every particle is fluid
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, p.size(), 256), [&](const tbb::blocked_range<std::size_t>& range) {
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
-            if (!fluid.empty() && !fluid[std::size_t(p.material[i])]) continue;  // an MPM body
+            if (!fluid.contains(p.material[i])) continue;  // another solver's particle
             Mat<T, dim> C = Mat<T, dim>::Zero();
             Vec<T, dim> v = p.v[i];
             for (int a = 0; a < dim; ++a) {

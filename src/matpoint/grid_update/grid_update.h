@@ -6,8 +6,8 @@
 #include <tbb/parallel_for.h>
 
 #include "matpoint/colliders/collider.h"
+#include "matpoint/core/settings.h"
 #include "matpoint/grid/sparse_grid.h"
-#include "matpoint/step/plan.h"
 
 namespace matpoint {
 

@@ -9,8 +9,9 @@
 
 #include "matpoint/colliders/collider.h"
 #include "matpoint/grid/mac_grid.h"
+#include "matpoint/grid/mac_stencil.h"
 #include "matpoint/kernels/bspline.h"
-#include "matpoint/p2g/particles_to_mac.h"
+#include "matpoint/particles/material_runs.h"
 #include "matpoint/particles/particle_set.h"
 
 namespace matpoint {
@@ -111,18 +112,18 @@ inline double quadratic_bspline_cdf(double s) {
 }
 
 /// Fluid density at the cell centres from the particle masses with the quadratic B-spline,
-/// rho_c = sum_p w_cp m_p / dx^dim / W_c [kg/m^3], for every active cell (fluid: per material,
-/// which particles count; empty: all). W_c is the part of the
+/// rho_c = sum_p w_cp m_p / dx^dim / W_c [kg/m^3], for every active cell, of the particles of the
+/// materials in `fluid`. W_c is the part of the
 /// kernel inside the domain, prod_a (F(d_lo) + F(d_hi) - 1) with d the distances [cells] from the
 /// centre to the two walls of axis a: without it a full cell next to a wall would read 1/6 light
 /// (a Shepard correction for the walls; colliders are not corrected).
 template <class T, int dim>
-std::vector<T> cell_densities(const MacGrid<T, dim>& mac, const ParticleSet<T, dim>& p, const std::vector<char>& fluid = {}) {
+std::vector<T> cell_densities(const MacGrid<T, dim>& mac, const ParticleSet<T, dim>& p, const MaterialMask& fluid = {}) {
     std::vector<T> rho(mac.size(), T(0));
     T cell_volume = T(1);
     for (int a = 0; a < dim; ++a) cell_volume *= mac.dx();
     for (std::size_t i = 0; i < p.size(); ++i) {
-        if (!fluid.empty() && !fluid[std::size_t(p.material[i])]) continue;
+        if (!fluid.contains(p.material[i])) continue;
         const Vec<T, dim> q = (p.x[i] - mac.domain_min()) / mac.dx() - Vec<T, dim>::Constant(T(0.5));
         for_each_lattice_node<QuadraticKernel>(mac, q, [&](std::size_t c, T w, const Vec<T, dim>&, const IVec<dim>&, const auto&) {
             rho[c] += w * p.m[i];

@@ -12,8 +12,9 @@
 /// right-hand side is made mean-free and its first cell pinned at q = 0, which leaves the solution
 /// unique and every other equation exact.
 ///
-/// Preconditioned CG with modified incomplete Cholesky MIC(0) (tau = 0.97, safety sigma = 0.25),
-/// in the cells' storage order (Morton): IC needs only a fixed order, not the lexicographic one.
+/// Preconditioned CG (core/pcg.h) with modified incomplete Cholesky MIC(0) (tau = 0.97, safety
+/// sigma = 0.25), in the cells' storage order (Morton): IC needs only a fixed order, not the
+/// lexicographic one.
 /// Stops when max_i |r_i| <= tolerance * max |u| over the fluid faces: r_i is dx times the
 /// remaining divergence, so this is the relative divergence max |div u| dx / max |u|.
 #include <algorithm>
@@ -22,15 +23,10 @@
 #include <cstdint>
 #include <vector>
 
+#include "matpoint/core/pcg.h"
 #include "matpoint/grid/mac_grid.h"
 
 namespace matpoint {
-
-struct SolveReport {
-    int iterations = 0;
-    double residual = 0;  ///< max |r| / scale at the end (the relative divergence)
-    bool converged = true;
-};
 
 /// Ghost-fluid fraction theta in [0.1, 1] across the face from fluid cell i to its air neighbour j
 /// (j < 0: outside the active cells): the distance [cells] from i's centre to the free surface,
@@ -228,50 +224,14 @@ inline void mic0_apply(const PoissonSystem& P, const std::vector<double>& precon
     }
 }
 
-/// Solves P x = b by MIC(0)-preconditioned CG until max |r| <= tolerance * scale.
+/// Solves P x = b by MIC(0)-preconditioned CG (core/pcg.h) until max |r| <= tolerance * scale.
 inline SolveReport solve_poisson(const PoissonSystem& P, const std::vector<double>& b, std::vector<double>& x,
                                  double tolerance, double scale, int max_iterations) {
-    const std::size_t n = b.size();
-    SolveReport rep;
-    x.assign(n, 0.0);
-    if (n == 0) return rep;
-    auto max_abs = [](const std::vector<double>& v) {
-        double m = 0;
-        for (double e : v) m = std::max(m, std::abs(e));
-        return m;
-    };
-    auto dot = [](const std::vector<double>& u, const std::vector<double>& v) {
-        double s = 0;
-        for (std::size_t i = 0; i < u.size(); ++i) s += u[i] * v[i];
-        return s;
-    };
-    const double target = tolerance * std::max(scale, 1e-300);
-    std::vector<double> r = b, z(n), s(n), As(n);
     const std::vector<double> precon = mic0_factor(P);
-    double rmax = max_abs(r);
-    if (rmax <= target) {
-        rep.residual = rmax / std::max(scale, 1e-300);
-        return rep;
-    }
-    mic0_apply(P, precon, r, z);
-    s = z;
-    double rho = dot(z, r);
-    for (int it = 1; it <= max_iterations; ++it) {
-        P.multiply(s, As);
-        const double alpha = rho / dot(s, As);
-        for (std::size_t k = 0; k < n; ++k) x[k] += alpha * s[k], r[k] -= alpha * As[k];
-        rep.iterations = it;
-        rmax = max_abs(r);
-        if (rmax <= target) break;
-        mic0_apply(P, precon, r, z);
-        const double rho_new = dot(z, r);
-        const double beta = rho_new / rho;
-        rho = rho_new;
-        for (std::size_t k = 0; k < n; ++k) s[k] = z[k] + beta * s[k];
-    }
-    rep.residual = rmax / std::max(scale, 1e-300);
-    rep.converged = rmax <= target;
-    return rep;
+    x.clear();  // x = 0: r = b
+    return pcg([&](const std::vector<double>& s, std::vector<double>& y) { P.multiply(s, y); },
+               [&](const std::vector<double>& r, std::vector<double>& z) { mic0_apply(P, precon, r, z); }, b, x,
+               tolerance, scale, max_iterations);
 }
 
 /// Discrete divergence of cell i [1/s] (sum over axes of upper minus lower face velocity, / dx).
@@ -350,10 +310,12 @@ SolveReport project_pressure(MacGrid<T, dim>& mac, const PoissonSystem& P, T rho
 /// div du = source [1/s] on the fluid cells (free surface and walls as for the pressure). It never
 /// enters the particle velocities, so that it moves particles apart where they crowd without
 /// feeding back into the flow (a density-based position correction, after Kugelstadt et al. 2019).
+/// report: what the solve did.
 template <class T, int dim>
 std::array<std::vector<T>, dim> volume_correction_velocity(const MacGrid<T, dim>& mac, const PoissonSystem& P,
                                                            const std::vector<T>& source, double tolerance,
-                                                           int max_iterations, const std::vector<T>& surface = {}) {
+                                                           int max_iterations, const std::vector<T>& surface,
+                                                           SolveReport& report) {
     const std::size_t n = P.cell.size();
     const double dx = double(mac.dx());
     std::vector<double> b(n);
@@ -364,7 +326,7 @@ std::array<std::vector<T>, dim> volume_correction_velocity(const MacGrid<T, dim>
     }
     P.make_compatible(b);
     std::vector<double> q;
-    solve_poisson(P, b, q, tolerance, scale, max_iterations);
+    report = solve_poisson(P, b, q, tolerance, scale, max_iterations);
     return pressure_face_change(mac, P, q, surface);
 }
 

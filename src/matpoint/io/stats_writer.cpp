@@ -16,7 +16,7 @@ std::vector<std::string> StatsWriter::columns(int dim) {
     } else {
         for (const char* s : {"angular_momentum_x", "angular_momentum_y", "angular_momentum_z"}) c.push_back(s);
     }
-    for (const char* s : {"pressure_iterations", "pressure_residual", "viscosity_iterations", "fluid_volume"}) c.push_back(s);
+    for (const char* s : {"pressure_iterations", "pressure_residual", "viscosity_iterations", "fluid_volume", "solves_at_limit"}) c.push_back(s);
     return c;
 }
 

@@ -3,7 +3,8 @@
 /// Columns: frame,time,steps,dt_min,dt_max,wall_seconds,particles,mass,momentum_x,momentum_y[,momentum_z],
 /// kinetic_energy, then angular_momentum (2D) or angular_momentum_x,_y,_z (3D), then for projection
 /// fluids (0 otherwise) pressure_iterations, pressure_residual (the worst step of the frame: CG
-/// iterations and relative divergence), viscosity_iterations and fluid_volume [m^dim].
+/// iterations and relative divergence), viscosity_iterations, fluid_volume [m^dim] and
+/// solves_at_limit (linear solves of the frame that stopped at their iteration limit).
 /// Units: s, s, -, s, s, s (simulation time spent on the frame), -, kg, kg m/s, J, kg m^2/s.
 #include <fstream>
 #include <string>

@@ -13,11 +13,10 @@
 #include <array>
 #include <cmath>
 
+#include "matpoint/core/settings.h"
 #include "matpoint/core/types.h"
 
 namespace matpoint {
-
-enum class KernelType { linear, quadratic, cubic };
 
 /// floor(x) as an int, without the library call that std::floor compiles to on baseline x86-64
 /// (no SSE4.1 rounding instruction): truncate, then step down for negative non-integers.
@@ -133,6 +132,16 @@ struct Stencil {
             g[a] = r;
         }
         return g;
+    }
+
+    /// The transfers' gradient weight g_ip (see above) times dx, for stencil offset o: for the
+    /// B-splines D^-1 w_ip (x_i - x_p) dx = inertia_inverse w_ip (x_i - x_p) / dx, for the linear
+    /// kernel grad w_ip in grid units. C_p = sum_i v_i g^T / dx, f_i = -V0 tau g / dx.
+    Vec<T, dim> gradient_weight(const IVec<dim>& o) const {
+        if constexpr (Kernel::mls)
+            return (T(Kernel::inertia_inverse) * weight(o)) * offset(o);
+        else
+            return weight_gradient(o);
     }
 
     /// (x_i - x_p) / dx for stencil offset o.

@@ -1,16 +1,18 @@
 #pragma once
-/// The closed list of constitutive models and the Material that holds one of them.
+/// The closed list of MPM constitutive models, and the Material that holds one of them or an
+/// incompressible liquid (which the projection solver owns instead).
 ///
 /// Adding a model: write one header like neo_hookean.h (a struct templated on <T, dim> with Params,
 /// read(), name, psi, first_piola, kirchhoff, wave_speed, ...) and add it to AllModels below. The
 /// model is then readable from JSON, dispatched once per particle batch through std::visit, and
 /// covered by the model tests in tests/materials/test_models.cpp. kirchhoff(F, J, C) receives the
 /// velocity gradient C only where the particles store it: with APIC, for models with uses_F, and
-/// for a `viscosity` member > 0 (Simulation::stores_C); a PIC/FLIP scene of other models passes
-/// C = 0, so a new rate-dependent model must say so the same way.
+/// for a `viscosity` member > 0 (MpmSolver::needs_C); a PIC/FLIP scene of other models passes
+/// C = 0, so a new rate-dependent model must say so the same way (docs/extending.md).
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <string>
 #include <variant>
 
@@ -31,47 +33,54 @@ struct ModelList {
     static constexpr int size = sizeof...(Models);
 };
 
-/// Registration: one entry per constitutive model.
-using AllModels = ModelList<VolumetricFluid, NeoHookean, FixedCorotated, StVenantKirchhoff, IncompressibleFluid>;
+/// Registration: one entry per MPM constitutive model.
+using AllModels = ModelList<VolumetricFluid, NeoHookean, FixedCorotated, StVenantKirchhoff>;
 
 template <class T, int dim>
 using ModelVariant = typename AllModels::template Variant<T, dim>;
 
-/// Names of the registered models, comma separated (for error messages).
+/// Names of the registered models and of incompressible_fluid, comma separated (for error messages).
 inline std::string known_model_names() {
     std::string s;
     auto add = [&](const char* n) { s += (s.empty() ? "" : ", ") + std::string(n); };
     [&]<template <class, int> class... Ms>(ModelList<Ms...>) { (add(Ms<double, 2>::name), ...); }(AllModels{});
+    add(IncompressibleFluid<double>::name);
     return s;
 }
 
-/// A material: a name, a density [kg/m^3] and one constitutive model with its parameters.
+/// A material: a name, a density [kg/m^3] and either an MPM constitutive model with its
+/// parameters or an incompressible liquid for the projection solver.
 template <class T, int dim>
 struct Material {
     std::string name;
     T density = T(1000);
+    /// The MPM constitutive model; not used where `incompressible` is set.
     ModelVariant<T, dim> model;
+    /// Set: an incompressible liquid, whose particles the projection solver owns (not MPM).
+    std::optional<IncompressibleFluid<T>> incompressible;
     /// Bounds on J = det F that the particle update enforces (outside: the run stops, exit 3):
     /// `J_min`, `J_max` in the material JSON; J_min defaults to 0 for models that require J > 0.
     T J_min = -std::numeric_limits<T>::infinity();
     T J_max = std::numeric_limits<T>::infinity();
 
     const char* model_name() const {
+        if (incompressible) return IncompressibleFluid<T>::name;
         return std::visit([](const auto& m) { return std::decay_t<decltype(m)>::name; }, model);
     }
     bool uses_F() const {
+        if (incompressible) return false;
         return std::visit([](const auto& m) { return std::decay_t<decltype(m)>::uses_F; }, model);
     }
     bool requires_positive_J() const {
+        if (incompressible) return false;
         return std::visit([](const auto& m) { return std::decay_t<decltype(m)>::requires_positive_J; }, model);
     }
 
     /// Solved by pressure projection on the MAC grid (incompressible_fluid), not by MPM.
-    bool projection() const {
-        return std::visit([](const auto& m) { return is_projection_model<std::decay_t<decltype(m)>>(); }, model);
-    }
-    /// Dynamic viscosity [Pa s] of a fluid model, 0 for solids.
+    bool projection() const { return incompressible.has_value(); }
+    /// Dynamic viscosity [Pa s] of a fluid, 0 for solids.
     T dynamic_viscosity() const {
+        if (incompressible) return incompressible->viscosity;
         return std::visit(
             [](const auto& m) {
                 if constexpr (requires { m.viscosity; })
@@ -84,12 +93,15 @@ struct Material {
 
     /// Wave speed at rest [m/s]: sqrt((lambda + 2 mu) / rho) for solids, sqrt(kappa / rho) for fluids.
     T wave_speed() const {
+        if (incompressible) return T(0);  // no acoustic limit: the pressure is implicit
         return std::visit([&](const auto& m) { return m.wave_speed(density); }, model);
     }
 
     /// Largest stable explicit step on a grid of spacing dx [Jiang et al. 2016, course notes sec. 9]:
     /// dt <= cfl dx / c with c the material's wave speed, and dt <= dx^2 / (2 dim nu) for viscosity.
+    /// Incompressible fluids have none (implicit pressure and viscosity): infinity.
     T stable_dt(T dx, T cfl) const {
+        if (incompressible) return std::numeric_limits<T>::infinity();
         return std::visit(
             [&](const auto& m) {
                 const T c = m.wave_speed(density);
@@ -113,6 +125,10 @@ Material<T, dim> read_material(JsonReader& r, const std::string& name) {
     r.allow("name");  // written by scene.resolved.json
     mat.density = T(r.positive("density"));
     bool found = false;
+    if (model == IncompressibleFluid<T>::name) {
+        mat.incompressible = IncompressibleFluid<T>(IncompressibleFluid<T>::read(r));
+        found = true;
+    }
     [&]<template <class, int> class... Ms>(ModelList<Ms...>) {
         (
             [&] {

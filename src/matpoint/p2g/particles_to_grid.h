@@ -19,31 +19,19 @@
 #include "matpoint/core/pack4.h"
 #include "matpoint/grid/sparse_grid.h"
 #include "matpoint/kernels/bspline.h"
+#include "matpoint/core/settings.h"
 #include "matpoint/materials/material.h"
+#include "matpoint/particles/material_runs.h"
 #include "matpoint/particles/particle_set.h"
-#include "matpoint/step/plan.h"
 
 namespace matpoint {
 
-/// Calls f(model, material, begin, end) for each run of equal material index in [begin, end): models are
-/// dispatched once per batch, never per particle.
-template <class T, int dim, class F>
-void for_each_material_run(const ParticleSet<T, dim>& p, const std::vector<Material<T, dim>>& materials,
-                           std::uint32_t begin, std::uint32_t end, F&& f) {
-    for (std::uint32_t i = begin; i < end;) {
-        const std::int32_t mat = p.material[i];
-        std::uint32_t j = i + 1;
-        while (j < end && p.material[j] == mat) ++j;
-        std::visit([&](const auto& model) { f(model, materials[mat], i, j); }, materials[mat].model);
-        i = j;
-    }
-}
-
 /// KeepOld: also scatter the force-free momentum for FLIP (a compile-time choice, so that the
-/// node loop carries no flag).
-template <class Kernel, bool KeepOld, class T, int dim>
+/// node loop carries no flag). Path: the packed stencil loops (B-splines), or the per-node
+/// reference. Only the particles of the materials in `mpm` are scattered.
+template <class Kernel, bool KeepOld, TransferPath Path, class T, int dim>
 void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<T, dim>>& materials,
-                       const StepPlan<T, dim>& plan, T dt, SparseGrid<T, dim>& grid) {
+                       const MaterialMask& mpm, const StepPlan<T, dim>& plan, T dt, SparseGrid<T, dim>& grid) {
     const T dx = grid.dx();
     const T inv_dx = grid.inv_dx();
     const bool apic = plan.transfer == Transfer::apic;
@@ -71,9 +59,8 @@ void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<
         Window& win = windows.local();
         win.node.fill(P4{});
         if constexpr (KeepOld) win.old.fill(P4{});
-        for_each_material_run(p, materials, blocks[pb].begin, blocks[pb].end,
+        for_each_material_run(p, materials, mpm, blocks[pb].begin, blocks[pb].end,
                               [&](const auto& model, const Material<T, dim>& material, std::uint32_t i0, std::uint32_t i1) {
-            if constexpr (is_projection_model<std::decay_t<decltype(model)>>()) return;  // on the MAC grid
             const T dt_over_rho = dt / material.density;  // V0 = m / rho
             for (std::uint32_t i = i0; i < i1; ++i) {
                 const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
@@ -91,7 +78,7 @@ void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<
                 // Affine part acting on (x_i - x_p) / dx: Q = (APIC m C + the MLS force term) dx.
                 const T q_apic = apic ? mp * dx : T(0);
                 const P4 old_value = KeepOld ? pack<T, dim>(mvp) : P4{};
-                if constexpr (Kernel::mls) {
+                if constexpr (Kernel::mls && Path == TransferPath::packed) {
                     // Separable over the rows of the stencil (x fastest): with integer offsets o the
                     // node's (affine momentum, m) is A + (Q o, 0), A = (m v - Q frac, m), stepped by
                     // Q's columns. Q's columns are built as packs from scalars: an Eigen Q is written
@@ -123,7 +110,7 @@ void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<
                 } else {
                     const Mat<T, dim> Q = q_apic * Cp;
                     grid.for_each_window_stencil_node(pb, s, [&](int l, T w, const Vec<T, dim>& offset, const IVec<dim>& o) {
-                        const Vec<T, dim> dmv = w * (mvp + Q * offset) + stress * (s.weight_gradient(o) * inv_dx);
+                        const Vec<T, dim> dmv = w * (mvp + Q * offset) + stress * (s.gradient_weight(o) * inv_dx);
                         win.node[l] += pack<T, dim>(dmv, w * mp);
                         if constexpr (KeepOld) win.old[l] += w * old_value;
                     });
@@ -150,13 +137,14 @@ void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<
 
 namespace matpoint {
 
-template <class Kernel, class T, int dim>
+/// P2G of the particles of the materials in `mpm` onto the grid that rebuild() made around them.
+template <class Kernel, TransferPath Path = TransferPath::packed, class T, int dim>
 void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<T, dim>>& materials,
-                       const StepPlan<T, dim>& plan, T dt, SparseGrid<T, dim>& grid) {
+                       const MaterialMask& mpm, const StepPlan<T, dim>& plan, T dt, SparseGrid<T, dim>& grid) {
     if (plan.keep_old_velocity)
-        particles_to_grid<Kernel, true>(p, materials, plan, dt, grid);
+        particles_to_grid<Kernel, true, Path>(p, materials, mpm, plan, dt, grid);
     else
-        particles_to_grid<Kernel, false>(p, materials, plan, dt, grid);
+        particles_to_grid<Kernel, false, Path>(p, materials, mpm, plan, dt, grid);
 }
 
 }  // namespace matpoint

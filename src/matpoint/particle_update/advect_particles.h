@@ -10,13 +10,15 @@
 
 #include <tbb/parallel_for.h>
 
+#include "matpoint/colliders/collide_particle.h"
 #include "matpoint/colliders/collider.h"
+#include "matpoint/core/settings.h"
 #include "matpoint/grid/mac_grid.h"
+#include "matpoint/grid/mac_stencil.h"
 #include "matpoint/kernels/bspline.h"
-#include "matpoint/p2g/particles_to_mac.h"
-#include "matpoint/particle_update/update_particles.h"
+#include "matpoint/particle_update/particle_checks.h"
+#include "matpoint/particles/material_runs.h"
 #include "matpoint/particles/particle_set.h"
-#include "matpoint/step/plan.h"
 
 namespace matpoint {
 
@@ -32,8 +34,8 @@ Vec<T, dim> mac_velocity(const MacGrid<T, dim>& mac, const Faces& u, const Vec<T
     return v;
 }
 
-/// Moves the particles by dt through the face field u (mac.u, plus the volume correction where
-/// one runs); fluid: per material, whether it is advected here (empty: all). Checks the new state
+/// Moves the particles of the materials in `fluid` by dt through the face field u (mac.u, plus the
+/// volume correction where one runs). Checks the new state
 /// (particle_checks.h) and returns the first failure, the energy sums and max |v_p|. There is no
 /// domain-exit check here: the positions follow a finite field sampled inside the walls (the
 /// volume correction's part can carry a particle a cell past a wall in one step, and is meant
@@ -42,7 +44,7 @@ template <class T, int dim, class Faces>
 ParticleCheck advect_particles(ParticleSet<T, dim>& p, const std::vector<Material<T, dim>>& materials,
                                const MacGrid<T, dim>& mac, const Faces& u, const StepPlan<T, dim>& plan,
                                const std::vector<Collider<dim>>& colliders, Advection scheme, double t, T dt,
-                               const std::vector<char>& fluid = {}) {
+                               const MaterialMask& fluid = {}) {
     const Domain<T, dim>& domain = plan.domain;
     // Keep particles a hair inside the walls so that they stay in the domain's cells.
     const T inset = T(1e-4) * mac.dx();
@@ -57,7 +59,7 @@ ParticleCheck advect_particles(ParticleSet<T, dim>& p, const std::vector<Materia
             RunSums<T, dim> sums;
             const std::size_t end = std::min(p.size(), (chunk + 1) * chunk_size);
             for (std::size_t i = chunk * chunk_size; i < end; ++i) {
-                if (!fluid.empty() && !fluid[std::size_t(p.material[i])]) continue;  // an MPM body
+                if (!fluid.contains(p.material[i])) continue;  // another solver's particle
                 const Vec<T, dim> x0 = p.x[i];
                 Vec<T, dim> x;
                 switch (scheme) {

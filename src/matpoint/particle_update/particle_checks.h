@@ -18,7 +18,6 @@
 #include "matpoint/core/format.h"
 #include "matpoint/materials/material.h"
 #include "matpoint/particles/particle_set.h"
-#include "matpoint/step/plan.h"
 
 namespace matpoint {
 

@@ -119,10 +119,6 @@ Shape<dim> read_shape(JsonReader r, const std::string& scene_file) {
     return s;
 }
 
-BoundaryMode boundary_mode(const std::string& name) {
-    return name == "sticky" ? BoundaryMode::sticky : name == "slip" ? BoundaryMode::slip : BoundaryMode::separate;
-}
-
 /// `angular_velocity` [rad/s]: a number in 2D (about z), a vector in 3D; zero when absent.
 template <int dim>
 AngularVec<double, dim> read_angular_velocity(JsonReader& r) {
@@ -148,10 +144,10 @@ void absolute_mesh_path(nlohmann::json& shape, const std::string& scene_file) {
 /// of the same density and viscosity (its bulk modulus is not needed).
 template <class T, int dim>
 Material<T, dim> as_solved(Material<T, dim> m, bool projection) {
-    if (projection && std::holds_alternative<VolumetricFluid<T, dim>>(m.model)) {
-        typename IncompressibleFluid<T, dim>::Params p;
+    if (projection && !m.projection() && std::holds_alternative<VolumetricFluid<T, dim>>(m.model)) {
+        typename IncompressibleFluid<T>::Params p;
         p.viscosity = double(std::get<VolumetricFluid<T, dim>>(m.model).viscosity);
-        m.model = IncompressibleFluid<T, dim>(p);
+        m.incompressible = IncompressibleFluid<T>(p);
     }
     return m;
 }
@@ -177,69 +173,96 @@ std::string known_materials(const std::string& scene_file) {
     return s;
 }
 
+inline constexpr NameTable<Sampling, 3> sampling_names{
+    {{Sampling::grid, "grid"}, {Sampling::jittered, "jittered"}, {Sampling::poisson, "poisson"}}};
+
+// ---- parse: JSON -> SceneSpec (every key read, defaults filled in, the resolved scene) -------------
+
+/// One body as read: its material (an index into SceneSpec::materials), shape and start state.
+template <int dim>
+struct BodySpec {
+    std::string name;
+    int material = -1;
+    Shape<dim> shape;
+    double particles_per_cell = 0;
+    Sampling sampling = Sampling::grid;
+    int seed = 1;
+    Vec<double, dim> velocity = Vec<double, dim>::Zero();
+    AngularVec<double, dim> angular_velocity = AngularVec<double, dim>::Zero();
+    bool hydrostatic = false;
+    std::string shape_pointer, ppc_pointer, initial_pointer;  ///< for the messages of validate and build
+};
+
+template <int dim>
+struct ColliderSpec {
+    Shape<dim> shape;
+    BoundaryMode mode = BoundaryMode::slip;
+    double friction = 0;
+    Vec<double, dim> velocity = Vec<double, dim>::Zero();
+    AngularVec<double, dim> angular_velocity = AngularVec<double, dim>::Zero();
+};
+
+/// A scene read from JSON, before anything is sampled.
 template <class T, int dim>
-LoadedScene<dim, T> build(json scene, const std::string& file) {
-    using Sim = Simulation<T, dim>;
-    LoadedScene<dim, T> out;
-    out.info.file = file;
-    out.info.dim = dim;
-    JsonReader root(scene, file);
-    root.integer("dim");
-    out.info.name = root.string_or("name", fs::path(file).stem().string());
-    root.string_or("description", "");
-    json resolved = scene;
-    resolved["name"] = out.info.name;
-
-    // ---- domain, grid, time -------------------------------------------------------------------
-    JsonReader dom = root.object("domain");
+struct SceneSpec {
+    std::string file;
+    SceneInfo info;
     Domain<double, dim> domain;
-    domain.min = read_vec<dim>(dom, "min");
-    domain.max = read_vec<dim>(dom, "max");
-    if ((domain.max.array() <= domain.min.array()).any()) dom.fail("max", "every component must exceed min");
-    const std::string boundary = dom.choice("boundary", {"sticky", "slip", "separate"}, "slip");
-    domain.boundary = boundary_mode(boundary);
-    domain.friction = dom.positive_or("friction", 0.0, true);
-    dom.finish();
-    resolved["domain"]["boundary"] = boundary;
-    resolved["domain"]["friction"] = domain.friction;
+    double dx = 0;
+    Vec<double, dim> gravity = Vec<double, dim>::Zero();
+    SolverSettings solver;
+    FluidSolver fluid = FluidSolver::mpm;  ///< `solver.fluid`: how volumetric_fluid materials run
+    std::string cfl_pointer = "/solver/cfl";
+    std::vector<Material<T, dim>> materials;  ///< in the order bodies first name them
+    std::vector<BodySpec<dim>> bodies;
+    std::vector<ColliderSpec<dim>> colliders;
+    json resolved;  ///< the scene after --set, with defaults and materials filled in
+};
 
-    const double dx = root.positive("dx");
+template <class T, int dim>
+void parse_domain(JsonReader& root, SceneSpec<T, dim>& spec) {
+    JsonReader dom = root.object("domain");
+    spec.domain.min = read_vec<dim>(dom, "min");
+    spec.domain.max = read_vec<dim>(dom, "max");
+    if ((spec.domain.max.array() <= spec.domain.min.array()).any()) dom.fail("max", "every component must exceed min");
+    spec.domain.boundary = dom.choice("boundary", boundary_names, std::optional(BoundaryMode::slip));
+    spec.domain.friction = dom.positive_or("friction", 0.0, true);
+    dom.finish();
+    spec.resolved["domain"]["boundary"] = to_string(spec.domain.boundary);
+    spec.resolved["domain"]["friction"] = spec.domain.friction;
+    spec.dx = root.positive("dx");
     for (int a = 0; a < dim; ++a) {
-        const double cells = (domain.max[a] - domain.min[a]) / dx;
+        const double cells = (spec.domain.max[a] - spec.domain.min[a]) / spec.dx;
         if (cells < 2) root.fail("dx", "domain is less than 2 cells wide along axis " + std::to_string(a));
         if (cells / SparseGrid<T, dim>::block_width + 2 > double(morton_max_coordinate<dim>()))
             root.fail("dx", "too many cells along axis " + std::to_string(a) + " for the block index");
     }
-    const Vec<double, dim> gravity = read_vec_or<dim>(root, "gravity", Vec<double, dim>::Zero());
-    out.info.end_time = root.positive("end_time");
-    out.info.frame_rate = root.positive_or("frame_rate", 30.0);
-    resolved["gravity"] = std::vector<double>(gravity.data(), gravity.data() + dim);
-    resolved["frame_rate"] = out.info.frame_rate;
+    spec.gravity = read_vec_or<dim>(root, "gravity", Vec<double, dim>::Zero());
+    spec.info.end_time = root.positive("end_time");
+    spec.info.frame_rate = root.positive_or("frame_rate", 30.0);
+    spec.resolved["gravity"] = std::vector<double>(spec.gravity.data(), spec.gravity.data() + dim);
+    spec.resolved["frame_rate"] = spec.info.frame_rate;
+}
 
-    // ---- solver -------------------------------------------------------------------------------
-    SolverSettings solver;
-    bool projection_solver = false;  // solver.fluid = "projection": every volumetric_fluid runs projected
-    std::string cfl_pointer = "/solver/cfl";
+template <class T, int dim>
+void parse_solver(JsonReader& root, SceneSpec<T, dim>& spec) {
+    SolverSettings& solver = spec.solver;
     if (root.has("solver")) {
         JsonReader s = root.object("solver");
-        const std::string transfer = s.choice("transfer", {"pic", "flip", "apic"}, "apic");
-        solver.transfer = transfer == "pic" ? Transfer::pic : transfer == "flip" ? Transfer::flip : Transfer::apic;
+        solver.transfer = s.choice("transfer", transfer_names, std::optional(Transfer::apic));
         solver.flip_ratio = s.number_or("flip_ratio", 0.95);
         if (solver.flip_ratio < 0 || solver.flip_ratio > 1)
             s.fail("flip_ratio", "must lie in [0, 1], got " + format_number(solver.flip_ratio));
-        const std::string kernel = s.choice("kernel", {"linear", "quadratic", "cubic"}, "quadratic");
-        solver.kernel = kernel == "linear" ? KernelType::linear
-                        : kernel == "cubic" ? KernelType::cubic
-                                            : KernelType::quadratic;
+        solver.kernel = s.choice("kernel", kernel_names, std::optional(KernelType::quadratic));
         solver.cfl = s.positive_or("cfl", 0.4);
         if (solver.cfl > 5) s.fail("cfl", "must be at most 5, got " + format_number(solver.cfl));
-        cfl_pointer = s.pointer_of("cfl");
-        projection_solver = s.choice("fluid", {"mpm", "projection"}, "mpm") == "projection";
-        const std::string advection = s.choice("advection", {"euler", "rk2", "rk4"}, "rk2");
-        solver.advection = advection == "euler" ? Advection::euler : advection == "rk4" ? Advection::rk4 : Advection::rk2;
+        spec.cfl_pointer = s.pointer_of("cfl");
+        spec.fluid = s.choice("fluid", fluid_solver_names, std::optional(FluidSolver::mpm));
+        solver.advection = s.choice("advection", advection_names, std::optional(Advection::rk2));
         solver.pressure_tolerance = s.positive_or("pressure_tolerance", 1e-6);
         solver.volume_correction = s.positive_or("volume_correction", 0.5, true);
-        solver.ghost_fluid = s.choice("free_surface", {"ghost_fluid", "cell"}, "ghost_fluid") == "ghost_fluid";
+        solver.ghost_fluid = s.choice("free_surface", free_surface_names, std::optional(FreeSurface::ghost_fluid)) ==
+                             FreeSurface::ghost_fluid;
         solver.dt_max = s.positive_or("dt_max", 1e-3);
         solver.fixed_dt = s.positive_or("dt", 0.0, true);
         s.choice("precision", {"double", "float"}, "double");  // chosen in load_scene_json
@@ -247,210 +270,273 @@ LoadedScene<dim, T> build(json scene, const std::string& file) {
     } else {
         root.allow("solver");
     }
-    json& solved = resolved["solver"];
+    json& solved = spec.resolved["solver"];
     solved = json::object();
     solved["transfer"] = to_string(solver.transfer);
     solved["flip_ratio"] = solver.flip_ratio;
-    solved["kernel"] = solver.kernel == KernelType::linear  ? "linear"
-                       : solver.kernel == KernelType::cubic ? "cubic"
-                                                            : "quadratic";
+    solved["kernel"] = to_string(solver.kernel);
     solved["cfl"] = solver.cfl;
     solved["dt_max"] = solver.dt_max;
-    if (solver.fixed_dt > 0) resolved["solver"]["dt"] = solver.fixed_dt;
-    resolved["solver"]["fluid"] = projection_solver ? "projection" : "mpm";
-    resolved["solver"]["advection"] = to_string(solver.advection);
-    resolved["solver"]["pressure_tolerance"] = solver.pressure_tolerance;
-    resolved["solver"]["volume_correction"] = solver.volume_correction;
-    resolved["solver"]["free_surface"] = solver.ghost_fluid ? "ghost_fluid" : "cell";
-    resolved["solver"]["precision"] = std::is_same_v<T, float> ? "float" : "double";
+    if (solver.fixed_dt > 0) solved["dt"] = solver.fixed_dt;
+    solved["fluid"] = to_string(spec.fluid);
+    solved["advection"] = to_string(solver.advection);
+    solved["pressure_tolerance"] = solver.pressure_tolerance;
+    solved["volume_correction"] = solver.volume_correction;
+    solved["free_surface"] = to_string(solver.ghost_fluid ? FreeSurface::ghost_fluid : FreeSurface::cell);
+    solved["precision"] = std::is_same_v<T, float> ? "float" : "double";
+}
 
-    Domain<T, dim> sim_domain;
-    sim_domain.min = domain.min.template cast<T>();
-    sim_domain.max = domain.max.template cast<T>();
-    sim_domain.boundary = domain.boundary;
-    sim_domain.friction = T(domain.friction);
-    out.sim = std::make_unique<Sim>(sim_domain, T(dx), gravity.template cast<T>(), solver);
-    Sim& sim = *out.sim;
+/// The material of body b (a name of a material file, or an inline object): its index in
+/// spec.materials (a named material is read once); its JSON goes into the resolved scene.
+template <class T, int dim>
+int parse_material(JsonReader& b, const std::string& body_name, std::size_t bi, std::map<std::string, int>& index,
+                   SceneSpec<T, dim>& spec) {
+    const bool projection = spec.fluid == FluidSolver::projection;
+    auto add = [&](JsonReader& mr, const std::string& mname) {
+        spec.materials.push_back(as_solved<T, dim>(read_material<T, dim>(mr, mname), projection));
+        return index[mname] = int(spec.materials.size()) - 1;
+    };
+    int mat = -1;
+    json material_json;
+    const json& mj = b.at("material");
+    if (mj.is_string()) {
+        const std::string mname = mj.get<std::string>();
+        if (mname.empty() || mname.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-") !=
+                                 std::string::npos)
+            b.fail("material", "invalid material name \"" + mname + "\"");
+        const std::string path = find_material_file(spec.file, mname);
+        if (path.empty()) b.fail("material", "unknown material \"" + mname + "\" (known: " + known_materials(spec.file) + ")");
+        material_json = read_json_file(path);
+        if (const auto it = index.find(mname); it != index.end()) {
+            mat = it->second;
+        } else {
+            JsonReader mr(material_json, path);
+            mat = add(mr, mname);
+        }
+    } else if (mj.is_object()) {
+        material_json = mj;
+        std::string mname = mj.contains("name") && mj["name"].is_string() ? mj["name"].get<std::string>() : body_name;
+        while (index.count(mname)) mname += "_";
+        JsonReader mr(mj, spec.file, b.pointer_of("material"));
+        mat = add(mr, mname);
+    } else {
+        b.fail("material", "expected a material name or an object, got " + mj.dump());
+    }
+    material_json["name"] = spec.materials[std::size_t(mat)].name;
+    spec.resolved["bodies"][bi]["material"] = material_json;
+    return mat;
+}
 
-    // ---- bodies -------------------------------------------------------------------------------
-    std::map<std::string, int> material_index;
+template <class T, int dim>
+BodySpec<dim> parse_body(JsonReader& b, std::size_t bi, std::map<std::string, int>& material_index,
+                         std::set<std::string>& names, SceneSpec<T, dim>& spec) {
+    BodySpec<dim> body;
+    body.name = b.string_or("name", "body" + std::to_string(bi));
+    if (!names.insert(body.name).second) b.fail("name", "duplicate body name \"" + body.name + "\"");
+    body.material = parse_material(b, body.name, bi, material_index, spec);
+    json& resolved = spec.resolved["bodies"][bi];
+    body.shape = read_shape<dim>(b.object("shape"), spec.file);
+    absolute_mesh_path(resolved["shape"], spec.file);
+    body.particles_per_cell = b.positive_or("particles_per_cell", double(1 << dim));
+    if (body.particles_per_cell < 1 || body.particles_per_cell > 64)
+        b.fail("particles_per_cell", "must lie in [1, 64], got " + format_number(body.particles_per_cell));
+    body.sampling = b.choice("sampling", sampling_names, std::optional(Sampling::grid));
+    body.seed = b.integer_or("seed", 1);
+    body.velocity = read_vec_or<dim>(b, "velocity", Vec<double, dim>::Zero());
+    body.angular_velocity = read_angular_velocity<dim>(b);
+    const std::string initial = b.choice("initial_state", {"rest", "hydrostatic"}, "rest");
+    body.hydrostatic = initial == "hydrostatic";
+    b.finish();
+    body.shape_pointer = b.pointer_of("shape");
+    body.ppc_pointer = b.pointer_of("particles_per_cell");
+    body.initial_pointer = b.pointer_of("initial_state");
+    resolved["sampling"] = name_of(sampling_names, body.sampling);
+    resolved["seed"] = body.seed;
+    resolved["particles_per_cell"] = body.particles_per_cell;
+    resolved["name"] = body.name;
+    resolved["initial_state"] = initial;
+    resolved["velocity"] = std::vector<double>(body.velocity.data(), body.velocity.data() + dim);
+    const AngularVec<double, dim>& omega = body.angular_velocity;
+    resolved["angular_velocity"] =
+        dim == 2 ? json(omega[0]) : json(std::vector<double>(omega.data(), omega.data() + omega.size()));
+    // Hydrostatic start of an MPM fluid (an incompressible one has J = 1 at any depth).
+    const Material<T, dim>& material = spec.materials[std::size_t(body.material)];
+    if (body.hydrostatic && !material.projection() && !std::holds_alternative<VolumetricFluid<T, dim>>(material.model))
+        b.fail("initial_state", "\"hydrostatic\" needs a volumetric_fluid material, body \"" + body.name + "\" is " +
+                                    material.model_name());
+    return body;
+}
+
+template <class T, int dim>
+void parse_colliders(JsonReader& root, SceneSpec<T, dim>& spec) {
+    if (!root.has("colliders")) return root.allow("colliders");
+    std::vector<JsonReader> colliders = root.object_array("colliders");
+    for (std::size_t ci = 0; ci < colliders.size(); ++ci) {
+        JsonReader& c = colliders[ci];
+        ColliderSpec<dim> collider;
+        c.string_or("name", "collider" + std::to_string(ci));
+        collider.shape = read_shape<dim>(c.object("shape"), spec.file);
+        absolute_mesh_path(spec.resolved["colliders"][ci]["shape"], spec.file);
+        collider.mode = c.choice("mode", boundary_names, std::optional(BoundaryMode::slip));
+        collider.friction = c.positive_or("friction", 0.0, true);
+        collider.velocity = read_vec_or<dim>(c, "velocity", Vec<double, dim>::Zero());
+        collider.angular_velocity = read_angular_velocity<dim>(c);
+        c.finish();
+        json& resolved = spec.resolved["colliders"][ci];
+        resolved["mode"] = to_string(collider.mode);
+        resolved["velocity"] = std::vector<double>(collider.velocity.data(), collider.velocity.data() + dim);
+        resolved["friction"] = collider.friction;
+        spec.colliders.push_back(std::move(collider));
+    }
+}
+
+// ---- validate: what only the whole scene shows -----------------------------------------------
+
+/// Bodies inside the domain, the particle count within the machine's memory and the index
+/// limit (checked body by body, before anything is sampled), the CFL number with MPM bodies.
+template <class T, int dim>
+void validate(const SceneSpec<T, dim>& spec) {
+    const std::string& file = spec.file;
+    double expected_particles = 0;
+    for (const BodySpec<dim>& body : spec.bodies) {
+        if ((body.shape.bounds_min().array() < spec.domain.min.array()).any() ||
+            (body.shape.bounds_max().array() > spec.domain.max.array()).any())
+            throw InputError(file + ": " + body.shape_pointer + ": body \"" + body.name + "\" extends outside the domain");
+        // Expected particles x bytes per particle, with half again for the grid and the sampling's
+        // candidate points.
+        expected_particles += body.shape.volume() * body.particles_per_cell / std::pow(spec.dx, dim);
+        const double bytes = expected_particles * double(particle_bytes_per_particle<T, dim>()) * 1.5;
+        const double ram = double(sysconf(_SC_PHYS_PAGES)) * double(sysconf(_SC_PAGE_SIZE));
+        if (ram > 0 && bytes > ram)
+            throw InputError(file + ": " + body.ppc_pointer + ": about " + format_number(expected_particles) +
+                             " particles need about " + format_number(bytes / 1073741824.0) + " GiB, more than this machine's " +
+                             format_number(ram / 1073741824.0) + " GiB (raise dx or lower particles_per_cell)");
+        // Particle indices in the grid's blocks are 32-bit; $MATPOINT_MAX_PARTICLES lowers the cap
+        // (shared machines, the fuzzer).
+        double cap = 4294967295.0;
+        if (const char* env = std::getenv("MATPOINT_MAX_PARTICLES"))
+            if (const double v = std::strtod(env, nullptr); v > 0) cap = std::min(cap, v);
+        if (expected_particles > cap)
+            throw InputError(file + ": " + body.ppc_pointer + ": about " + format_number(expected_particles) +
+                             " particles, more than the limit of " + format_number(cap) +
+                             " (raise dx or lower particles_per_cell)");
+    }
+    // Projection fluids next to MPM bodies (one-way coupled): the MPM step's CFL limit holds.
+    bool mpm_bodies = false;
+    for (const BodySpec<dim>& body : spec.bodies) mpm_bodies = mpm_bodies || !spec.materials[std::size_t(body.material)].projection();
+    if (mpm_bodies && spec.solver.cfl > 1)
+        throw InputError(file + ": " + spec.cfl_pointer + ": must be at most 1 with MPM bodies, got " +
+                         format_number(spec.solver.cfl));
+}
+
+template <class T, int dim>
+SceneSpec<T, dim> parse(json scene, const std::string& file) {
+    SceneSpec<T, dim> spec;
+    spec.file = file;
+    spec.info.file = file;
+    spec.info.dim = dim;
+    JsonReader root(scene, file);
+    root.integer("dim");
+    spec.info.name = root.string_or("name", fs::path(file).stem().string());
+    root.string_or("description", "");
+    spec.resolved = scene;
+    spec.resolved["name"] = spec.info.name;
+    parse_domain(root, spec);
+    parse_solver(root, spec);
     std::vector<JsonReader> bodies = root.object_array("bodies");
     if (bodies.empty()) root.fail("bodies", "a scene needs at least one body");
+    std::map<std::string, int> material_index;
     std::set<std::string> body_names;
-    double expected_particles = 0;
-    for (std::size_t bi = 0; bi < bodies.size(); ++bi) {
-        JsonReader& b = bodies[bi];
-        const std::string name = b.string_or("name", "body" + std::to_string(bi));
-        if (!body_names.insert(name).second) b.fail("name", "duplicate body name \"" + name + "\"");
-
-        // Material: a name (file) or an inline object.
-        int mat = -1;
-        json material_json;
-        const json& mj = b.at("material");
-        if (mj.is_string()) {
-            const std::string mname = mj.get<std::string>();
-            if (mname.empty() || mname.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-") !=
-                                     std::string::npos)
-                b.fail("material", "invalid material name \"" + mname + "\"");
-            auto it = material_index.find(mname);
-            const std::string path = find_material_file(file, mname);
-            if (path.empty())
-                b.fail("material", "unknown material \"" + mname + "\" (known: " + known_materials(file) + ")");
-            material_json = read_json_file(path);
-            if (it != material_index.end()) {
-                mat = it->second;
-            } else {
-                JsonReader mr(material_json, path);
-                mat = sim.add_material(as_solved<T, dim>(read_material<T, dim>(mr, mname), projection_solver));
-                material_index[mname] = mat;
-            }
-        } else if (mj.is_object()) {
-            material_json = mj;
-            std::string mname = mj.contains("name") && mj["name"].is_string() ? mj["name"].get<std::string>() : name;
-            while (material_index.count(mname)) mname += "_";
-            JsonReader mr(mj, file, b.pointer_of("material"));
-            mat = sim.add_material(as_solved<T, dim>(read_material<T, dim>(mr, mname), projection_solver));
-            material_index[mname] = mat;
-        } else {
-            b.fail("material", "expected a material name or an object, got " + mj.dump());
-        }
-        material_json["name"] = sim.materials()[std::size_t(mat)].name;
-        resolved["bodies"][bi]["material"] = material_json;
-        const Material<T, dim>& material = sim.materials()[std::size_t(mat)];
-
-        const Shape<dim> shape = read_shape<dim>(b.object("shape"), file);
-        absolute_mesh_path(resolved["bodies"][bi]["shape"], file);
-        const double ppc = b.positive_or("particles_per_cell", double(1 << dim));
-        if (ppc < 1 || ppc > 64)
-            b.fail("particles_per_cell", "must lie in [1, 64], got " + format_number(ppc));
-        const std::string sampling_name = b.choice("sampling", {"grid", "jittered", "poisson"}, "grid");
-        const Sampling sampling = sampling_name == "grid"       ? Sampling::grid
-                                  : sampling_name == "jittered" ? Sampling::jittered
-                                                                : Sampling::poisson;
-        const int seed = b.integer_or("seed", 1);
-        resolved["bodies"][bi]["sampling"] = sampling_name;
-        resolved["bodies"][bi]["seed"] = seed;
-        resolved["bodies"][bi]["particles_per_cell"] = ppc;
-        const Vec<double, dim> v0 = read_vec_or<dim>(b, "velocity", Vec<double, dim>::Zero());
-        const AngularVec<double, dim> omega = read_angular_velocity<dim>(b);
-        const std::string initial = b.choice("initial_state", {"rest", "hydrostatic"}, "rest");
-        b.finish();
-        resolved["bodies"][bi]["name"] = name;
-        resolved["bodies"][bi]["initial_state"] = initial;
-        resolved["bodies"][bi]["velocity"] = std::vector<double>(v0.data(), v0.data() + dim);
-        resolved["bodies"][bi]["angular_velocity"] =
-            dim == 2 ? nlohmann::json(omega[0]) : nlohmann::json(std::vector<double>(omega.data(), omega.data() + omega.size()));
-
-        const std::string sp = b.pointer_of("shape");
-        if ((shape.bounds_min().array() < domain.min.array()).any() ||
-            (shape.bounds_max().array() > domain.max.array()).any())
-            throw InputError(file + ": " + sp + ": body \"" + name + "\" extends outside the domain");
-        // Refuse before sampling what would not fit: expected particles x bytes per particle, with
-        // half again for the grid and the sampling's candidate points.
-        expected_particles += shape.volume() * ppc / std::pow(dx, dim);
-        {
-            const double bytes = expected_particles * double(particle_bytes_per_particle<T, dim>()) * 1.5;
-            const double ram = double(sysconf(_SC_PHYS_PAGES)) * double(sysconf(_SC_PAGE_SIZE));
-            if (ram > 0 && bytes > ram)
-                throw InputError(file + ": " + b.pointer_of("particles_per_cell") + ": about " +
-                                 format_number(expected_particles) + " particles need about " +
-                                 format_number(bytes / 1073741824.0) + " GiB, more than this machine's " +
-                                 format_number(ram / 1073741824.0) + " GiB (raise dx or lower particles_per_cell)");
-            // Particle indices in the grid's blocks are 32-bit; $MATPOINT_MAX_PARTICLES lowers the cap
-            // (shared machines, the fuzzer).
-            double cap = 4294967295.0;
-            if (const char* env = std::getenv("MATPOINT_MAX_PARTICLES"))
-                if (const double v = std::strtod(env, nullptr); v > 0) cap = std::min(cap, v);
-            if (expected_particles > cap)
-                throw InputError(file + ": " + b.pointer_of("particles_per_cell") + ": about " +
-                                 format_number(expected_particles) + " particles, more than the limit of " +
-                                 format_number(cap) + " (raise dx or lower particles_per_cell)");
-        }
-        const std::vector<Vec<double, dim>> xs = sample_shape(shape, dx, ppc, sampling, std::uint64_t(seed));
-        if (xs.empty())
-            throw InputError(file + ": " + sp + ": body \"" + name +
-                             "\" has no particles (shape too small for dx and particles_per_cell)");
-
-        // Volumes are exact: V_p = shape volume / N, so body mass = density x volume.
-        // (A winding-number solid whose holes could not be filled has no closed volume: then the
-        // sampling density's estimate, N dx^dim / ppc.)
-        double volume = shape.volume();
-        if (!(volume > 0)) volume = double(xs.size()) * std::pow(dx, dim) / ppc;
-        const double Vp = volume / double(xs.size());
-        Vec<double, dim> centre = Vec<double, dim>::Zero();
-        for (const auto& x : xs) centre += x;
-        centre /= double(xs.size());
-
-        // Hydrostatic start: J = 1 - rho g depth / kappa, depth below the body's top along gravity.
-        double kappa = 0;
-        Vec<double, dim> up = Vec<double, dim>::Zero();
-        double top = 0;
-        if (initial == "hydrostatic" && !material.projection()) {  // incompressible: J = 1 at any depth
-            if (!std::holds_alternative<VolumetricFluid<T, dim>>(material.model))
-                b.fail("initial_state", "\"hydrostatic\" needs a volumetric_fluid material, body \"" + name +
-                                            "\" is " + material.model_name());
-            kappa = double(std::get<VolumetricFluid<T, dim>>(material.model).kappa);
-            if (gravity.norm() > 0) up = -gravity / gravity.norm();
-            top = -1e300;
-            for (int c = 0; c < (1 << dim); ++c) {  // highest point of the shape along up
-                Vec<double, dim> corner;
-                for (int a = 0; a < dim; ++a) corner[a] = (c >> a) & 1 ? shape.bounds_max()[a] : shape.bounds_min()[a];
-                top = std::max(top, shape.type == ShapeType::box ? up.dot(corner) : up.dot(shape.center) + shape.radius);
-            }
-        }
-        const int body = sim.add_body(name, mat);
-        sim.particles().reserve(sim.particles().size() + xs.size());  // exact: no doubling growth
-        for (const auto& x : xs) {
-            Vec<double, dim> v = v0;
-            const Vec<double, dim> r = x - centre;
-            if constexpr (dim == 2) {
-                v += omega[0] * Vec<double, 2>(-r[1], r[0]);
-            } else {
-                v += omega.cross(r);
-            }
-            double J = 1;
-            if (kappa > 0) {
-                J = 1 - double(material.density) * gravity.norm() * (top - up.dot(x)) / kappa;
-                if (J <= 0.5)
-                    throw InputError(file + ": " + b.pointer_of("initial_state") + ": body \"" + name +
-                                     "\": hydrostatic compression J = " + format_number(J) +
-                                     " is too large for bulk_modulus " + format_number(kappa));
-            }
-            const double V0 = Vp / J;  // reference volume at J = 1
-            sim.particles().push_back(x.template cast<T>(), v.template cast<T>(), T(double(material.density) * V0),
-                                      T(J), mat, body);
-        }
-    }
-    // Projection fluids next to MPM bodies: one-way coupled (the bodies are moving walls).
-    int projected = 0;
-    for (const BodyInfo& b : sim.bodies()) projected += sim.materials()[std::size_t(b.material)].projection();
-    if (projected < int(sim.bodies().size()) && solver.cfl > 1)
-        throw InputError(file + ": " + cfl_pointer + ": must be at most 1 with MPM bodies, got " + format_number(solver.cfl));
-    // ---- colliders ----------------------------------------------------------------------------
-    if (root.has("colliders")) {
-        std::vector<JsonReader> colliders = root.object_array("colliders");
-        for (std::size_t ci = 0; ci < colliders.size(); ++ci) {
-            JsonReader& c = colliders[ci];
-            c.string_or("name", "collider" + std::to_string(ci));
-            Shape<dim> shape = read_shape<dim>(c.object("shape"), file);
-            absolute_mesh_path(resolved["colliders"][ci]["shape"], file);
-            const std::string mode = c.choice("mode", {"sticky", "slip", "separate"}, "slip");
-            const double friction = c.positive_or("friction", 0.0, true);
-            const Vec<double, dim> v = read_vec_or<dim>(c, "velocity", Vec<double, dim>::Zero());
-            const AngularVec<double, dim> omega = read_angular_velocity<dim>(c);
-            c.finish();
-            resolved["colliders"][ci]["mode"] = mode;
-            resolved["colliders"][ci]["velocity"] = std::vector<double>(v.data(), v.data() + dim);
-            resolved["colliders"][ci]["friction"] = friction;
-            sim.add_collider(Collider<dim>(std::move(shape), boundary_mode(mode), friction, v, omega, dx));
-        }
-    } else {
-        root.allow("colliders");
-    }
+    for (std::size_t bi = 0; bi < bodies.size(); ++bi)
+        spec.bodies.push_back(parse_body(bodies[bi], bi, material_index, body_names, spec));
+    parse_colliders(root, spec);
     root.finish();
+    return spec;
+}
+
+// ---- build: SceneSpec -> a started Simulation -------------------------------------------------
+
+/// Samples body b into particles: volumes exact (V_p = shape volume / N, so body mass = density x
+/// volume), velocities v + omega x (x - centre), J from the hydrostatic start where asked.
+template <class T, int dim>
+void add_particles(const SceneSpec<T, dim>& spec, const BodySpec<dim>& body, Simulation<T, dim>& sim) {
+    const std::string& file = spec.file;
+    const std::vector<Vec<double, dim>> xs =
+        sample_shape(body.shape, spec.dx, body.particles_per_cell, body.sampling, std::uint64_t(body.seed));
+    if (xs.empty())
+        throw InputError(file + ": " + body.shape_pointer + ": body \"" + body.name +
+                         "\" has no particles (shape too small for dx and particles_per_cell)");
+    // (A winding-number solid whose holes could not be filled has no closed volume: then the
+    // sampling density's estimate, N dx^dim / ppc.)
+    double volume = body.shape.volume();
+    if (!(volume > 0)) volume = double(xs.size()) * std::pow(spec.dx, dim) / body.particles_per_cell;
+    const double Vp = volume / double(xs.size());
+    Vec<double, dim> centre = Vec<double, dim>::Zero();
+    for (const auto& x : xs) centre += x;
+    centre /= double(xs.size());
+    const Material<T, dim>& material = sim.materials()[std::size_t(body.material)];
+    // Hydrostatic start: J = 1 - rho g depth / kappa, depth below the body's top along gravity.
+    double kappa = 0, top = 0;
+    Vec<double, dim> up = Vec<double, dim>::Zero();
+    if (body.hydrostatic && !material.projection()) {  // incompressible: J = 1 at any depth
+        kappa = double(std::get<VolumetricFluid<T, dim>>(material.model).kappa);
+        if (spec.gravity.norm() > 0) up = -spec.gravity / spec.gravity.norm();
+        top = -1e300;
+        for (int c = 0; c < (1 << dim); ++c) {  // highest point of the shape along up
+            Vec<double, dim> corner;
+            for (int a = 0; a < dim; ++a) corner[a] = (c >> a) & 1 ? body.shape.bounds_max()[a] : body.shape.bounds_min()[a];
+            top = std::max(top, body.shape.type == ShapeType::box ? up.dot(corner) : up.dot(body.shape.center) + body.shape.radius);
+        }
+    }
+    const int index = sim.add_body(body.name, body.material);
+    sim.particles().reserve(sim.particles().size() + xs.size());  // exact: no doubling growth
+    for (const auto& x : xs) {
+        Vec<double, dim> v = body.velocity;
+        const Vec<double, dim> r = x - centre;
+        if constexpr (dim == 2)
+            v += body.angular_velocity[0] * Vec<double, 2>(-r[1], r[0]);
+        else
+            v += body.angular_velocity.cross(r);
+        double J = 1;
+        if (kappa > 0) {
+            J = 1 - double(material.density) * spec.gravity.norm() * (top - up.dot(x)) / kappa;
+            if (J <= 0.5)
+                throw InputError(file + ": " + body.initial_pointer + ": body \"" + body.name + "\": hydrostatic compression J = " +
+                                 format_number(J) + " is too large for bulk_modulus " + format_number(kappa));
+        }
+        const double V0 = Vp / J;  // reference volume at J = 1
+        sim.particles().push_back(x.template cast<T>(), v.template cast<T>(), T(double(material.density) * V0), T(J),
+                                  body.material, index);
+    }
+}
+
+template <class T, int dim>
+LoadedScene<dim, T> build(const SceneSpec<T, dim>& spec) {
+    LoadedScene<dim, T> out;
+    out.info = spec.info;
+    out.info.resolved = spec.resolved;
+    Domain<T, dim> domain;
+    domain.min = spec.domain.min.template cast<T>();
+    domain.max = spec.domain.max.template cast<T>();
+    domain.boundary = spec.domain.boundary;
+    domain.friction = T(spec.domain.friction);
+    out.sim = std::make_unique<Simulation<T, dim>>(domain, T(spec.dx), spec.gravity.template cast<T>(), spec.solver);
+    Simulation<T, dim>& sim = *out.sim;
+    for (const Material<T, dim>& m : spec.materials) sim.add_material(m);
+    for (const BodySpec<dim>& body : spec.bodies) add_particles(spec, body, sim);
+    for (const ColliderSpec<dim>& c : spec.colliders)
+        sim.add_collider(Collider<dim>(c.shape, c.mode, c.friction, c.velocity, c.angular_velocity, spec.dx));
     sim.refresh_max_speed();
-    out.info.resolved = resolved;
+    sim.start();
     return out;
+}
+
+/// parse, validate, build.
+template <class T, int dim>
+LoadedScene<dim, T> load(json scene, const std::string& file) {
+    const SceneSpec<T, dim> spec = parse<T, dim>(std::move(scene), file);
+    validate(spec);
+    return build(spec);
 }
 
 }  // namespace
@@ -489,8 +575,8 @@ AnyScene load_scene_json(json scene, const std::string& file) {
     bool single = false;
     if (scene.contains("solver") && scene["solver"].is_object() && scene["solver"].contains("precision"))
         single = scene["solver"]["precision"] == "float";
-    if (d == 2) return single ? AnyScene(build<float, 2>(std::move(scene), file)) : AnyScene(build<double, 2>(std::move(scene), file));
-    if (d == 3) return single ? AnyScene(build<float, 3>(std::move(scene), file)) : AnyScene(build<double, 3>(std::move(scene), file));
+    if (d == 2) return single ? AnyScene(load<float, 2>(std::move(scene), file)) : AnyScene(load<double, 2>(std::move(scene), file));
+    if (d == 3) return single ? AnyScene(load<float, 3>(std::move(scene), file)) : AnyScene(load<double, 3>(std::move(scene), file));
     throw InputError(file + ": /dim: expected 2 or 3, got " + d.dump());
 }
 

@@ -1,19 +1,21 @@
 #pragma once
-/// The simulation state and its time stepping: one explicit MPM step as the data flow
-/// particles -> P2G -> grid update -> G2P -> particle update, and the adaptive time step.
-#include <algorithm>
+/// The orchestrator of a run: the clock, the adaptive time step, the checks and the energy
+/// budget, the checkpoint state, and the order in which the solvers step. The solvers
+/// (solvers/) own their grids and stages; Simulation decides once, in start(), which of them run.
 #include <atomic>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "matpoint/colliders/collider.h"
+#include "matpoint/core/settings.h"
+#include "matpoint/core/stage_times.h"
 #include "matpoint/core/types.h"
-#include "matpoint/grid/mac_grid.h"
-#include "matpoint/grid/sparse_grid.h"
 #include "matpoint/materials/material.h"
 #include "matpoint/particle_update/particle_checks.h"
 #include "matpoint/particles/particle_set.h"
-#include "matpoint/step/plan.h"
+#include "matpoint/solvers/mpm_solver.h"
+#include "matpoint/solvers/projection_solver.h"
 
 namespace matpoint {
 
@@ -28,27 +30,13 @@ struct StepSummary {
     double dt_min = 0, dt_max = 0;
 };
 
-/// Seconds spent per stage since construction (or reset), summed over steps.
-struct StageTimes {
-    double sort = 0;    ///< grid rebuild: particle keys, sort, block activation
-    double p2g = 0;     ///< including the stress of each particle
-    double grid = 0;    ///< grid update
-    double g2p = 0;
-    double particles = 0;  ///< particle update
-    double total() const { return sort + p2g + grid + g2p + particles; }
-};
-
-/// What the projection-fluid solves did: the last step, and the worst step since the last
-/// reset (the stats.csv row of a frame).
-struct ProjectionStats {
-    int pressure_iterations = 0;
-    double pressure_residual = 0;  ///< relative divergence max |div u| dx / max |u| after the solve
-    int viscosity_iterations = 0;
-    void merge(const ProjectionStats& s) {
-        pressure_iterations = std::max(pressure_iterations, s.pressure_iterations);
-        pressure_residual = std::max(pressure_residual, s.pressure_residual);
-        viscosity_iterations = std::max(viscosity_iterations, s.viscosity_iterations);
-    }
+/// Which solvers a step runs, in which order: decided once from the bodies' materials.
+enum class StepSequence {
+    mpm,         ///< every body is solved by MPM
+    projection,  ///< every body is an incompressible_fluid
+    /// Projection fluids and MPM bodies: the MPM step, then the fluid with the MPM bodies as
+    /// moving walls (one-way coupling, solvers/one_way_coupling.h).
+    mpm_then_projection,
 };
 
 /// The energy check [J]. Explicit MPM with PIC/FLIP/APIC transfers and the projection fluid never
@@ -101,6 +89,13 @@ template <class T, int dim>
 constexpr std::size_t grid_bytes_per_node() {
     return sizeof(T) + 2 * sizeof(Vec<T, dim>);
 }
+/// Bytes per active MAC cell: label, pressure, per axis u, u_old, weight and face kind, the key,
+/// the coordinates and the neighbour table.
+template <class T, int dim>
+constexpr std::size_t mac_bytes_per_cell() {
+    return 1 + sizeof(T) + dim * (3 * sizeof(T) + 1) + sizeof(std::uint64_t) + dim * sizeof(int) +
+           2 * dim * sizeof(std::int32_t);
+}
 
 template <class T, int dim>
 class Simulation {
@@ -109,11 +104,17 @@ public:
     using scalar = T;
     Simulation(const Domain<T, dim>& domain, T dx, const Vec<T, dim>& gravity, const SolverSettings& solver);
 
-    // ---- set-up -------------------------------------------------------------------------------
+    // ---- set-up, then start() once ------------------------------------------------------------
     int add_material(const Material<T, dim>& m);
     int add_body(const std::string& name, int material);
     void add_collider(Collider<dim> c) { m_colliders.push_back(std::move(c)); }
     ParticleSet<T, dim>& particles() { return m_particles; }
+    /// Ends the set-up: builds the solvers the bodies need (StepSequence), finalises the particles
+    /// (F dropped where no material uses it, C reduced to its trace where nothing needs it) and
+    /// starts the energy budget. Throws SimulationError for a scene the solvers cannot run.
+    /// Stepping, state() and the grids need it; materials, bodies and particles are fixed from then on.
+    void start();
+    bool started() const { return m_started; }
 
     // ---- stepping -----------------------------------------------------------------------------
     /// dt = min(cfl dx / max|v_p|, each material's stable dt, dt_max) or the fixed `solver.dt`,
@@ -121,89 +122,82 @@ public:
     T next_dt(T t_end) const;
     void set_dt_scale(T s) { m_dt_scale = s; }
     T dt_scale() const { return m_dt_scale; }
-    /// One explicit MPM step of size dt. Throws SimulationError when a particle fails a check.
+    /// One step of size dt (the solvers in their order). Throws SimulationError when a particle
+    /// fails a check, the energy exceeds its budget, or (strict solves) a solve stops at its limit.
     void advance_one_step(T dt);
     /// Steps until time() == t_end, or until *stop becomes true (checked after each step).
     StepSummary advance_to(T t_end, const std::atomic<bool>* stop = nullptr);
+    /// --strict-solves: a linear solve that stops at its iteration limit fails the step.
+    void set_strict_solves(bool strict) { m_strict_solves = strict; }
 
     // ---- state --------------------------------------------------------------------------------
     const ParticleSet<T, dim>& particles() const { return m_particles; }
     const std::vector<Material<T, dim>>& materials() const { return m_materials; }
     const std::vector<BodyInfo>& bodies() const { return m_bodies; }
     const std::vector<Collider<dim>>& colliders() const { return m_colliders; }
-    const SparseGrid<T, dim>& grid() const { return m_grid; }
-    SparseGrid<T, dim>& grid() { return m_grid; }
-    const StepPlan<T, dim>& plan() const { return m_plan; }
     const SolverSettings& solver() const { return m_solver; }
     const Domain<T, dim>& domain() const { return m_plan.domain; }
+    const StepPlan<T, dim>& plan() const { return m_plan; }
+    StepSequence sequence() const { return m_sequence; }
     T dx() const { return m_dx; }
     T time() const { return m_time; }
     long step_index() const { return m_step; }
     Totals<T, dim> totals() const;
     const StageTimes& stage_times() const { return m_times; }
     void reset_stage_times() { m_times = StageTimes{}; }
-    /// Whether particles store F (some material uses it); decided before the first step.
-    bool stores_F() const;
+    /// Whether particles store F (some material uses it); decided in start().
+    bool stores_F() const { return m_stores_F; }
     /// Whether particles store the velocity gradient C (APIC, F's update or a viscous MPM fluid
-    /// needs it) or only its trace; decided before the first step.
-    bool stores_C() const;
+    /// needs it) or only its trace; decided in start().
+    bool stores_C() const { return m_stores_C; }
     /// Recomputes max |v_p| (after particles were changed from outside the step).
     void refresh_max_speed();
     /// The state to roll back to (retry after a blow-up) or to checkpoint, and back.
-    SimulationState<T, dim> state();
+    SimulationState<T, dim> state() const;
     void restore(const SimulationState<T, dim>& s);
     const EnergyBudget& energy_budget() const { return m_energy; }
 
-    /// Stages on their own (also for tests): (1) P2G on a grid rebuilt around the particles,
-    /// (3) G2P from the current grid.
+    // ---- the solvers (null where the scene does not use one) -------------------------------
+    const MpmSolver<T, dim>* mpm() const { return m_mpm.get(); }
+    const ProjectionSolver<T, dim>* projection_solver() const { return m_projection.get(); }
+    /// The MPM grid (the scene has MPM bodies).
+    const SparseGrid<T, dim>& grid() const;
+    /// (1) P2G of the MPM bodies on a grid rebuilt around them, and (3) G2P from it, on their own
+    /// (validate sizes the grid with one P2G; tests).
     void transfer_to_grid(T dt);
     void transfer_to_particles();
-
-    // ---- projection fluids ----------------------------------------------------------------
-    /// Whether the step runs on the MAC grid (every body an incompressible_fluid).
-    bool projection() const {
-        if (m_prepared) return m_plan.projection;
-        for (const BodyInfo& b : m_bodies)
-            if (m_materials[std::size_t(b.material)].projection()) return true;
-        return false;
-    }
-    const MacGrid<T, dim>& mac() const { return m_mac; }
-    /// The stages one step runs, in order, with their variants (the plan, which it builds first when
-    /// no step has run): what `matpoint run` and `validate` report, e.g. "MPM (quadratic, APIC): sort
-    /// by block, P2G with stress, grid update (gravity, slip walls), G2P, particle update (F, J)".
-    std::string stages();
+    /// Whether a projection fluid is stepped (every body, or beside MPM bodies).
+    bool projection() const { return m_projection != nullptr; }
+    /// The MAC grid of the last step (the scene has a projection fluid).
+    const MacGrid<T, dim>& mac() const;
+    /// The stages one step runs, in order, with their variants: what `matpoint run` and
+    /// `validate` report, e.g. "MPM (quadratic, APIC): sort by block, P2G with stress, grid update
+    /// (gravity, slip walls), G2P, particle update (F, J)".
+    std::string stages() const;
     /// Grid blocks (MPM) and MAC cells (projection) of the last step.
-    std::size_t active_blocks() const { return m_grid.block_count(); }
-    std::size_t active_cells() const { return m_mac.size(); }
-    const ProjectionStats& last_projection() const { return m_projection_last; }
-    /// Worst solve since the last call (then reset).
-    ProjectionStats take_projection_stats() {
-        const ProjectionStats s = m_projection_worst;
-        m_projection_worst = {};
-        return s;
-    }
-    /// Fluid volume [m^dim] of the particles now: per cell the liquid share from its density
-    /// (grid_update/mac_update.h).
-    double fluid_volume() const;
+    std::size_t active_blocks() const { return m_mpm ? m_mpm->grid().block_count() : 0; }
+    std::size_t active_cells() const { return m_projection ? m_projection->mac().size() : 0; }
+    /// The projection's solves in the last step, and the worst step since the last call (then reset).
+    const ProjectionStats& last_projection() const;
+    ProjectionStats take_projection_stats() { return m_projection ? m_projection->take_stats() : ProjectionStats{}; }
+    /// Fluid volume [m^dim] of the projection fluid's particles now (grid_update/mac_update.h).
+    double fluid_volume() const { return m_projection ? m_projection->fluid_volume(m_particles) : 0.0; }
 
 private:
-    /// Per material, whether it is a projection fluid; the positions of those particles.
-    std::vector<char> projection_mask() const;
-    std::vector<Vec<T, dim>> fluid_positions(const std::vector<char>& fluid) const;
-    /// The fluid's part of a step (P2G to the MAC grid .. advection) without advancing time;
-    /// returns the checks of the fluid particles' new state.
-    ParticleCheck project_fluid(T dt);
-    /// Wall faces next to MPM-solid cells take the MPM grid's velocity (one-way coupling).
-    void set_mpm_wall_velocities(const std::vector<char>& mpm_solid);
-    /// (2) Grid update: velocities, gravity, walls, colliders; returns the colliders' work [J].
-    double update_grid(T dt);
-    /// Throws SimulationError for the step just taken when a particle failed a check or the
-    /// energy exceeds its budget.
+    StepContext<T, dim> context() { return {m_particles, m_materials, m_colliders, m_time, m_times}; }
+    /// Mixed scenes, one-way coupled: MPM P2G and grid update, the fluid with the MPM bodies as
+    /// moving walls at their new velocity, then MPM G2P and particle update. The one place that
+    /// orders the two solvers.
+    ParticleCheck step_one_way_coupled(T dt);
+    void build_solvers();
+    /// Throws SimulationError for the step just taken when a particle failed a check, the energy
+    /// exceeds its budget or a strict solve stopped at its limit.
     void check_step(const ParticleCheck& c);
     [[noreturn]] void fail_step(std::int64_t index, const std::string& what) const;
     /// Storage index of the particle with the largest |v| (a NaN counts as largest).
     std::int64_t fastest_particle() const;
     void start_energy_budget();
+    void require_started(const char* what) const;
 
     T m_dx;
     SolverSettings m_solver;
@@ -212,15 +206,11 @@ private:
     std::vector<Material<T, dim>> m_materials;
     std::vector<BodyInfo> m_bodies;
     std::vector<Collider<dim>> m_colliders;
-    SparseGrid<T, dim> m_grid;
-    MacGrid<T, dim> m_mac;
-    T m_fluid_density = T(1000), m_fluid_viscosity = T(0);
-    ProjectionStats m_projection_last, m_projection_worst;
+    StepSequence m_sequence = StepSequence::mpm;
+    std::unique_ptr<MpmSolver<T, dim>> m_mpm;
+    std::unique_ptr<ProjectionSolver<T, dim>> m_projection;
     StageTimes m_times;
-    bool m_prepared = false;
-    /// Once, before the first transfer: drop F when no material uses it; choose MPM or the
-    /// projection path.
-    void prepare();
+    bool m_started = false, m_stores_F = true, m_stores_C = true, m_strict_solves = false;
     T m_time = T(0);
     long m_step = 0;
     T m_max_speed = T(0);

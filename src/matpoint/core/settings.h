@@ -1,0 +1,138 @@
+#pragma once
+/// The settings vocabulary every layer shares: transfers, kernels, wall conditions, advection
+/// schemes, the domain, the scene's solver settings, and the plan a solver derives from them once.
+/// Each choice has one name table, which the scene loader, the stage descriptions and the error
+/// messages all read, so that a name is written once.
+#include <array>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "matpoint/core/format.h"
+#include "matpoint/core/types.h"
+
+namespace matpoint {
+
+/// Particle/grid transfer [Jiang et al. 2015]: PIC, FLIP blended with PIC by flip_ratio, APIC.
+enum class Transfer { pic, flip, apic };
+
+/// B-spline interpolation kernel (kernels/bspline.h).
+enum class KernelType { linear, quadratic, cubic };
+
+/// Which code a transfer stage runs: the packed fast path (core/pack4.h, B-spline kernels), or the
+/// plain per-node reference that the tests hold it against (STYLE rule 15). The linear kernel
+/// always takes the reference path.
+enum class TransferPath { packed, reference };
+
+/// Domain-wall and collider condition on grid velocities: sticky v = 0; slip v.n = 0; separate
+/// v.n >= 0 (inward n); slip and separate apply Coulomb friction to the tangential part.
+enum class BoundaryMode { sticky, slip, separate };
+
+/// How projection-fluid particles move through the grid velocity.
+enum class Advection { euler, rk2, rk4 };
+
+/// Free surface of the projection: p = 0 at the sub-cell surface (ghost fluid) or at air cell centres.
+enum class FreeSurface { ghost_fluid, cell };
+
+/// Which solver runs a `volumetric_fluid` material: MPM, or the projection as an incompressible fluid.
+enum class FluidSolver { mpm, projection };
+
+/// One name table per choice: (value, JSON name), in the order error messages list them.
+template <class E, std::size_t N>
+using NameTable = std::array<std::pair<E, const char*>, N>;
+
+inline constexpr NameTable<Transfer, 3> transfer_names{{{Transfer::pic, "pic"}, {Transfer::flip, "flip"}, {Transfer::apic, "apic"}}};
+inline constexpr NameTable<KernelType, 3> kernel_names{
+    {{KernelType::linear, "linear"}, {KernelType::quadratic, "quadratic"}, {KernelType::cubic, "cubic"}}};
+inline constexpr NameTable<BoundaryMode, 3> boundary_names{
+    {{BoundaryMode::sticky, "sticky"}, {BoundaryMode::slip, "slip"}, {BoundaryMode::separate, "separate"}}};
+inline constexpr NameTable<Advection, 3> advection_names{{{Advection::euler, "euler"}, {Advection::rk2, "rk2"}, {Advection::rk4, "rk4"}}};
+inline constexpr NameTable<FreeSurface, 2> free_surface_names{{{FreeSurface::ghost_fluid, "ghost_fluid"}, {FreeSurface::cell, "cell"}}};
+inline constexpr NameTable<FluidSolver, 2> fluid_solver_names{{{FluidSolver::mpm, "mpm"}, {FluidSolver::projection, "projection"}}};
+
+/// The JSON name of a value.
+template <class E, std::size_t N>
+constexpr const char* name_of(const NameTable<E, N>& table, E value) {
+    for (const auto& [v, name] : table)
+        if (v == value) return name;
+    return "?";
+}
+
+/// The value of a JSON name, if it is one.
+template <class E, std::size_t N>
+std::optional<E> value_of(const NameTable<E, N>& table, std::string_view name) {
+    for (const auto& [v, n] : table)
+        if (name == n) return v;
+    return std::nullopt;
+}
+
+/// The names in table order (for JsonReader::choice and error messages).
+template <class E, std::size_t N>
+std::vector<std::string> names_of(const NameTable<E, N>& table) {
+    std::vector<std::string> names;
+    for (const auto& entry : table) names.emplace_back(entry.second);
+    return names;
+}
+
+inline const char* to_string(Transfer t) { return name_of(transfer_names, t); }
+inline const char* to_string(KernelType k) { return name_of(kernel_names, k); }
+inline const char* to_string(BoundaryMode b) { return name_of(boundary_names, b); }
+inline const char* to_string(Advection a) { return name_of(advection_names, a); }
+inline const char* to_string(FreeSurface f) { return name_of(free_surface_names, f); }
+inline const char* to_string(FluidSolver f) { return name_of(fluid_solver_names, f); }
+
+/// The scene's `solver` object.
+struct SolverSettings {
+    Transfer transfer = Transfer::apic;
+    double flip_ratio = 0.95;
+    KernelType kernel = KernelType::quadratic;
+    double cfl = 0.4;
+    double dt_max = 1e-3;
+    double fixed_dt = 0;  ///< > 0: `solver.dt`, forces this step
+    // Projection fluids (incompressible_fluid):
+    Advection advection = Advection::rk2;
+    double pressure_tolerance = 1e-6;  ///< relative divergence max |div u| dx / max |u|
+    int pressure_max_iterations = 2000;
+    /// Volume correction strength beta: cells denser than rest get the divergence target
+    /// beta (rho / rho0 - 1) / dt (0: off).
+    double volume_correction = 0.5;
+    /// Free surface p = 0 at the sub-cell surface position (ghost fluid), or at the air cell centre.
+    bool ghost_fluid = true;
+};
+
+template <class T, int dim>
+struct Domain {
+    Vec<T, dim> min = Vec<T, dim>::Zero();
+    Vec<T, dim> max = Vec<T, dim>::Ones();
+    BoundaryMode boundary = BoundaryMode::slip;
+    T friction = T(0);
+};
+
+/// The transfer in words: "PIC", "APIC", "FLIP 0.95".
+inline std::string transfer_label(Transfer t, double flip_ratio) {
+    std::string s = t == Transfer::pic ? "PIC" : t == Transfer::apic ? "APIC" : "FLIP";
+    if (t == Transfer::flip) s += " " + format_number(flip_ratio);
+    return s;
+}
+
+/// What a solver's step does, decided once from the scene: the transfer and its kernel, the body
+/// force and the walls. Nothing in a hot loop reads strings or flags beyond it.
+template <class T, int dim>
+struct StepPlan {
+    KernelType kernel = KernelType::quadratic;
+    Transfer transfer = Transfer::apic;
+    T flip_ratio = T(0.95);
+    Vec<T, dim> gravity = Vec<T, dim>::Zero();
+    bool apply_gravity = false;
+    bool keep_old_velocity = false;  ///< FLIP needs the grid velocity before forces
+    Domain<T, dim> domain;
+
+    StepPlan() = default;
+    StepPlan(const Domain<T, dim>& d, const Vec<T, dim>& g, const SolverSettings& s)
+        : kernel(s.kernel), transfer(s.transfer), flip_ratio(T(s.flip_ratio)), gravity(g),
+          apply_gravity(g.squaredNorm() > T(0)), keep_old_velocity(s.transfer == Transfer::flip), domain(d) {}
+};
+
+}  // namespace matpoint

@@ -1,0 +1,105 @@
+#pragma once
+/// The MPM solver: the block-sparse grid and the four stages of one explicit step,
+///   particles -(1) P2G-> grid -(2) grid update-> grid -(3) G2P-> particles -(4) particle update,
+/// on the particles of the materials it owns [Jiang et al. 2016, course notes; Hu et al. 2018].
+/// It owns its grid and the grid's sort scratch; the step reads the plan made once from the scene.
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "matpoint/core/stage_times.h"
+#include "matpoint/g2p/grid_to_particles.h"
+#include "matpoint/grid/sparse_grid.h"
+#include "matpoint/grid_update/grid_update.h"
+#include "matpoint/p2g/particles_to_grid.h"
+#include "matpoint/particle_update/update_particles.h"
+#include "matpoint/particles/material_runs.h"
+#include "matpoint/solvers/step_context.h"
+
+namespace matpoint {
+
+template <class T, int dim>
+class MpmSolver {
+public:
+    /// mpm: the materials whose particles it steps.
+    MpmSolver(const StepPlan<T, dim>& plan, T dx, MaterialMask mpm)
+        : m_plan(plan), m_mpm(std::move(mpm)), m_grid(plan.domain.min, dx) {}
+
+    /// Whether the particles must store F: some of its materials uses it.
+    static bool needs_F(const std::vector<Material<T, dim>>& materials) {
+        for (const Material<T, dim>& m : materials)
+            if (m.uses_F()) return true;
+        return false;
+    }
+    /// Whether they must store the whole velocity gradient C: APIC, F's update, or a viscous
+    /// stress (which reads C); otherwise tr C is enough (particle_set.h).
+    static bool needs_C(const StepPlan<T, dim>& plan, const std::vector<Material<T, dim>>& materials) {
+        if (plan.transfer == Transfer::apic || needs_F(materials)) return true;
+        for (const Material<T, dim>& m : materials)
+            if (!m.projection() && m.dynamic_viscosity() > T(0)) return true;
+        return false;
+    }
+
+    /// One explicit step of size dt; returns the checks of its particles' new state.
+    ParticleCheck step(StepContext<T, dim>& c, T dt) {
+        transfer_to_grid(c, dt);                 // (1)
+        const double work = update_grid(c, dt);  // (2)
+        transfer_to_particles(c);                // (3)
+        ParticleCheck check = update_particles(c, dt);  // (4)
+        check.collider_work += work;
+        return check;
+    }
+
+    // ---- the stages on their own (the coupled sequence, validate, tests) ---------------------
+    /// (1) P2G on the grid rebuilt around the particles (sorting them by block).
+    void transfer_to_grid(StepContext<T, dim>& c, T dt) {
+        dispatch_kernel(m_plan.kernel, [&](auto kernel) {
+            using Kernel = decltype(kernel);
+            {
+                StageTimer timer(c.times.sort);
+                m_grid.rebuild(c.particles, kernel, m_plan.keep_old_velocity);  // sparse: only where matter is
+            }
+            StageTimer timer(c.times.p2g);
+            particles_to_grid<Kernel>(c.particles, c.materials, m_mpm, m_plan, dt, m_grid);
+        });
+    }
+    /// (2) Velocities, gravity, walls, colliders at the end of the step; returns the colliders' work [J].
+    double update_grid(StepContext<T, dim>& c, T dt) {
+        StageTimer timer(c.times.grid);
+        apply_grid_forces(m_grid, m_plan, dt);
+        apply_boundary_conditions(m_grid, m_plan);
+        return c.colliders.empty() ? 0.0 : apply_collider_conditions(m_grid, c.colliders, double(c.time + dt));
+    }
+    /// (3) G2P from the grid of this step.
+    void transfer_to_particles(StepContext<T, dim>& c) {
+        StageTimer timer(c.times.g2p);
+        dispatch_kernel(m_plan.kernel, [&](auto kernel) {
+            grid_to_particles<decltype(kernel)>(m_grid, m_mpm, m_plan, c.particles);
+        });
+    }
+    /// (4) F or J, x, and the checks.
+    ParticleCheck update_particles(StepContext<T, dim>& c, T dt) {
+        StageTimer timer(c.times.particles);
+        return matpoint::update_particles(c.particles, c.materials, m_mpm, m_grid, m_plan, c.colliders, double(c.time), dt);
+    }
+
+    const SparseGrid<T, dim>& grid() const { return m_grid; }
+    const MaterialMask& materials_owned() const { return m_mpm; }
+    const StepPlan<T, dim>& plan() const { return m_plan; }
+
+    /// The stages in words, e.g. "MPM (quadratic, APIC): sort by block, P2G with stress, grid update
+    /// (gravity, slip walls), G2P, particle update (F, J)". walls: the walls and colliders in words.
+    std::string describe(const std::string& walls, bool stores_F) const {
+        const std::string gravity = m_plan.apply_gravity ? "gravity, " : "";
+        return "MPM (" + std::string(to_string(m_plan.kernel)) + ", " + transfer_label(m_plan.transfer, double(m_plan.flip_ratio)) +
+               "): sort by block, P2G with stress, grid update (" + gravity + walls + "), G2P, particle update (" +
+               (stores_F ? "F, J" : "J only") + ")";
+    }
+
+private:
+    StepPlan<T, dim> m_plan;
+    MaterialMask m_mpm;
+    SparseGrid<T, dim> m_grid;
+};
+
+}  // namespace matpoint

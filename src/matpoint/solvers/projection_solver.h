@@ -1,0 +1,268 @@
+#pragma once
+/// The projection solver: incompressible liquid on a sparse staggered (MAC) grid, the classic
+/// hybrid step [Bridson 2015; Zhu & Bridson 2005; Jiang et al. 2015]:
+///   P2G to faces -> labels -> gravity -> implicit viscosity -> pressure projection (free surface
+///   p = 0 at the sub-cell surface; walls u.n = u_solid.n) -> volume correction -> G2P -> advection
+/// on the particles of the materials it owns (incompressible_fluid). It owns its MAC grid; the
+/// step reads the plan and the solver settings made once from the scene.
+#include <algorithm>
+#include <array>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "matpoint/core/pcg.h"
+#include "matpoint/core/stage_times.h"
+#include "matpoint/g2p/mac_to_particles.h"
+#include "matpoint/grid/mac_grid.h"
+#include "matpoint/grid_update/mac_update.h"
+#include "matpoint/grid_update/pressure_projection.h"
+#include "matpoint/grid_update/viscosity.h"
+#include "matpoint/p2g/particles_to_mac.h"
+#include "matpoint/particle_update/advect_particles.h"
+#include "matpoint/particles/material_runs.h"
+#include "matpoint/solvers/one_way_coupling.h"
+#include "matpoint/solvers/step_context.h"
+
+namespace matpoint {
+
+/// What the solves of the projection did: in the last step, or the worst step since the last
+/// reset (a stats.csv row). Solves that stopped at their iteration limit are counted, and the
+/// first of them is kept for the message.
+struct ProjectionStats {
+    int pressure_iterations = 0;
+    double pressure_residual = 0;  ///< relative divergence max |div u| dx / max |u| after the solve
+    int viscosity_iterations = 0;
+    int at_limit = 0;              ///< solves that stopped at their iteration limit
+    std::string limit_solve;       ///< the first of them: "pressure", "volume correction" or "viscosity"
+    int limit_iterations = 0;
+    double limit_residual = 0;
+
+    void note(const char* solve, const SolveReport& r) {
+        if (r.converged) return;
+        if (at_limit++ == 0) limit_solve = solve, limit_iterations = r.iterations, limit_residual = r.residual;
+    }
+    void merge(const ProjectionStats& s) {
+        pressure_iterations = std::max(pressure_iterations, s.pressure_iterations);
+        pressure_residual = std::max(pressure_residual, s.pressure_residual);
+        viscosity_iterations = std::max(viscosity_iterations, s.viscosity_iterations);
+        if (at_limit == 0 && s.at_limit > 0)
+            limit_solve = s.limit_solve, limit_iterations = s.limit_iterations, limit_residual = s.limit_residual;
+        at_limit += s.at_limit;
+    }
+    /// "the pressure solve stopped at its iteration limit (2000) with relative residual 3.1e-05"
+    std::string limit_message() const {
+        return "the " + limit_solve + " solve stopped at its iteration limit (" + std::to_string(limit_iterations) +
+               ") with relative residual " + format_number(limit_residual);
+    }
+};
+
+template <class T, int dim>
+class ProjectionSolver {
+public:
+    /// fluid: the materials whose particles it steps; density [kg/m^3] and viscosity [Pa s] of the liquid.
+    ProjectionSolver(const StepPlan<T, dim>& plan, const SolverSettings& settings, T dx, MaterialMask fluid, T density,
+                     T viscosity)
+        : m_plan(plan), m_settings(settings), m_fluid(std::move(fluid)), m_density(density), m_viscosity(viscosity),
+          m_mac(plan.domain.min, plan.domain.max, dx) {}
+
+    /// Whether the particles must store the whole C: APIC's affine rows.
+    static bool needs_C(const StepPlan<T, dim>& plan) { return plan.transfer == Transfer::apic; }
+
+    /// One step of size dt; walls: the MPM bodies as moving walls (one-way coupling), or none.
+    /// Returns the checks of its particles' new state.
+    ParticleCheck step(StepContext<T, dim>& c, T dt, const MpmBodiesAsWalls<T, dim>* walls = nullptr) {
+        ProjectionStats stats;
+        ParticleCheck check;
+        dispatch_kernel(m_plan.kernel, [&](auto kernel) {
+            using Kernel = decltype(kernel);
+            std::vector<char> mpm_solid;  // per MAC cell: solid because an MPM body is in it
+            {
+                StageTimer timer(c.times.sort);
+                mpm_solid = build_cells<Kernel>(c, dt, walls);
+            }
+            {
+                StageTimer timer(c.times.p2g);  // (1)
+                particles_to_mac<Kernel>(c.particles, m_fluid, m_plan, m_mac);
+            }
+            std::array<std::vector<T>, dim> correction;  // advection-only velocity of the volume correction
+            {
+                StageTimer timer(c.times.grid);  // (2)
+                set_boundary_velocities<Kernel>(c, dt, walls, mpm_solid);
+                apply_forces(dt, stats);
+                correction = project(c.particles, dt, stats);
+                extrapolate<Kernel>(false);
+            }
+            {
+                StageTimer timer(c.times.g2p);  // (3)
+                mac_to_particles<Kernel>(m_mac, m_fluid, m_plan, c.particles);
+            }
+            StageTimer timer(c.times.particles);  // (4)
+            check = advect(c, dt, correction);
+        });
+        m_last = stats;
+        m_worst.merge(stats);
+        return check;
+    }
+
+    const MacGrid<T, dim>& mac() const { return m_mac; }
+    const MaterialMask& materials_owned() const { return m_fluid; }
+    T density() const { return m_density; }
+    const ProjectionStats& last() const { return m_last; }
+    /// The worst step since the last call (then reset).
+    ProjectionStats take_stats() { return std::exchange(m_worst, ProjectionStats{}); }
+
+    /// Fluid volume [m^dim] of the particles now: per cell the liquid share from its density
+    /// (grid_update/mac_update.h), on a MAC grid of its own (also before the first step).
+    double fluid_volume(const ParticleSet<T, dim>& p) const {
+        MacGrid<T, dim> mac(m_plan.domain.min, m_plan.domain.max, m_mac.dx());
+        mac.rebuild(fluid_positions(p), QuadraticKernel::support);  // the densities' kernel
+        return matpoint::fluid_volume(mac, cell_densities(mac, p, m_fluid), m_density);
+    }
+
+    /// The stages in words; walls: the walls and colliders in words.
+    std::string describe(const std::string& walls) const {
+        const std::string gravity = m_plan.apply_gravity ? "gravity, " : "";
+        return "projection (" + std::string(to_string(m_plan.kernel)) + ", " +
+               transfer_label(m_plan.transfer, double(m_plan.flip_ratio)) + "): MAC cells near the fluid, P2G to faces, " +
+               gravity + (m_viscosity > T(0) ? "implicit viscosity, " : "") + "pressure projection (" +
+               (m_settings.ghost_fluid ? "ghost-fluid free surface" : "p = 0 at air cells") + ", " + walls + ")" +
+               (m_settings.volume_correction > 0 ? ", volume correction" : "") + ", G2P, advection " +
+               to_string(m_settings.advection);
+    }
+
+private:
+    std::vector<Vec<T, dim>> fluid_positions(const ParticleSet<T, dim>& p) const {
+        if (m_fluid.all()) return p.x;
+        std::vector<Vec<T, dim>> xs;
+        for (std::size_t i = 0; i < p.size(); ++i)
+            if (m_fluid.contains(p.material[i])) xs.push_back(p.x[i]);
+        return xs;
+    }
+
+    /// The MAC cells near the fluid and their labels at the end of the step (colliders, MPM bodies).
+    template <class Kernel>
+    std::vector<char> build_cells(StepContext<T, dim>& c, T dt, const MpmBodiesAsWalls<T, dim>* walls) {
+        if (m_fluid.all())  // sparse: only cells near the fluid
+            m_mac.rebuild(c.particles.x, Kernel::support);
+        else
+            m_mac.rebuild(fluid_positions(c.particles), Kernel::support);
+        label_cells(m_mac, c.colliders, double(c.time) + double(dt));
+        return walls ? walls->mark_solid_cells(m_mac, c.particles) : std::vector<char>{};
+    }
+
+    /// Extrapolates the face velocities from the known faces (wall faces, and fluid faces that got
+    /// particle mass where with_weight) into the faces around them.
+    template <class Kernel>
+    void extrapolate(bool with_weight) {
+        std::array<std::vector<std::uint8_t>, dim> known;
+        for (int a = 0; a < dim; ++a) {
+            known[a].assign(m_mac.size(), 0);
+            for (std::size_t i = 0; i < m_mac.size(); ++i) {
+                const FaceKind k = m_mac.kind[a][i];
+                known[a][i] = k == FaceKind::wall || (k == FaceKind::fluid && (!with_weight || m_mac.weight[a][i] > T(0)));
+            }
+        }
+        extrapolate_velocities(m_mac, known, Kernel::support + 1);
+    }
+
+    /// Wall faces take the solid's velocity (domain, colliders, MPM bodies), then the velocities
+    /// are extended into the faces no particle reached.
+    template <class Kernel>
+    void set_boundary_velocities(StepContext<T, dim>& c, T dt, const MpmBodiesAsWalls<T, dim>* walls,
+                                 const std::vector<char>& mpm_solid) {
+        set_wall_velocities(m_mac, c.colliders, double(c.time) + double(dt));
+        if (walls && !mpm_solid.empty()) walls->set_wall_velocities(m_mac, mpm_solid);
+        extrapolate<Kernel>(true);
+    }
+
+    /// FLIP's copy of the transferred velocities, gravity, and the implicit viscosity.
+    void apply_forces(T dt, ProjectionStats& stats) {
+        if (m_plan.transfer == Transfer::flip) m_mac.u_old = m_mac.u;
+        if (m_plan.apply_gravity) apply_mac_gravity(m_mac, m_plan.gravity, dt);
+        if (m_viscosity > T(0)) {
+            const SolveReport v = apply_viscosity(m_mac, m_viscosity / m_density, dt,
+                                                  m_plan.domain.boundary == BoundaryMode::sticky, m_settings.pressure_tolerance);
+            stats.viscosity_iterations = v.iterations;
+            stats.note("viscosity", v);
+        }
+    }
+
+    /// The pressure projection, then the volume correction's advection-only velocity (empty
+    /// arrays where it does not run).
+    std::array<std::vector<T>, dim> project(const ParticleSet<T, dim>& p, T dt, ProjectionStats& stats) {
+        std::vector<T> surface, rho;
+        if (m_settings.volume_correction > 0 || m_settings.ghost_fluid) rho = cell_densities(m_mac, p, m_fluid);
+        if (m_settings.ghost_fluid) {
+            surface = surface_distances(m_mac, rho, m_density);
+            demote_surface_cells(m_mac, surface);
+        }
+        const PoissonSystem poisson = poisson_system(m_mac, surface);  // for both solves
+        const SolveReport r = project_pressure(m_mac, poisson, m_density, dt, m_settings.pressure_tolerance,
+                                               m_settings.pressure_max_iterations, surface);
+        stats.pressure_iterations = r.iterations;
+        stats.pressure_residual = r.residual;
+        stats.note("pressure", r);
+        std::array<std::vector<T>, dim> correction;
+        if (!(m_settings.volume_correction > 0)) return correction;
+        bool any = false;
+        const std::vector<T> source = volume_correction_source(rho, dt, any);
+        if (!any) return correction;
+        SolveReport v;
+        correction = volume_correction_velocity(m_mac, poisson, source, 1e-3, m_settings.pressure_max_iterations, surface, v);
+        stats.note("volume correction", v);
+        return correction;
+    }
+
+    /// Divergence target of the volume correction per cell: cells denser than rest spread by
+    /// beta (rho / rho0 - 1) per step, in positions only. Interior cells (fluid or domain walls all
+    /// around: the density is wall-corrected there) both ways, so that particles drifted apart
+    /// close up again; cells near the surface, a collider or an MPM body, whose density reads low
+    /// by nature, only when crowded. any: whether some target is not zero.
+    std::vector<T> volume_correction_source(const std::vector<T>& rho, T dt, bool& any) const {
+        std::vector<T> source(m_mac.size(), T(0));
+        const T beta = T(m_settings.volume_correction);
+        for (std::size_t i = 0; i < m_mac.size(); ++i) {
+            if (m_mac.label[i] != CellLabel::fluid) continue;
+            bool interior = true;
+            for (int a = 0; a < dim && interior; ++a)
+                for (int side = 0; side < 2; ++side) {
+                    const std::int32_t j = m_mac.neighbour(i, a, side);
+                    if (j < 0) {
+                        interior = false;
+                        break;
+                    }
+                    const CellLabel l = m_mac.label[std::size_t(j)];
+                    if (l == CellLabel::air || (l == CellLabel::solid && m_mac.in_domain(m_mac.coords(std::size_t(j)))))
+                        interior = false;
+                }
+            const T excess = rho[i] / m_density - T(1);
+            if (excess > T(0) || interior) {
+                source[i] = beta * excess / dt;
+                any = any || excess != T(0);
+            }
+        }
+        return source;
+    }
+
+    /// (4) Advection through the projected field (plus the volume correction's part).
+    ParticleCheck advect(StepContext<T, dim>& c, T dt, std::array<std::vector<T>, dim>& correction) const {
+        const double t = double(c.time);
+        if (correction[0].empty())
+            return advect_particles(c.particles, c.materials, m_mac, m_mac.u, m_plan, c.colliders, m_settings.advection, t,
+                                    dt, m_fluid);
+        for (int a = 0; a < dim; ++a)
+            for (std::size_t i = 0; i < m_mac.size(); ++i) correction[a][i] += m_mac.u[a][i];
+        return advect_particles(c.particles, c.materials, m_mac, correction, m_plan, c.colliders, m_settings.advection, t,
+                                dt, m_fluid);
+    }
+
+    StepPlan<T, dim> m_plan;
+    SolverSettings m_settings;
+    MaterialMask m_fluid;
+    T m_density, m_viscosity;
+    MacGrid<T, dim> m_mac;
+    ProjectionStats m_last, m_worst;
+};
+
+}  // namespace matpoint
