@@ -3,9 +3,17 @@ include(Catch)
 
 add_executable(matpoint_tests
   main.cpp
+  core/test_pcg.cpp
   kernels/test_bspline.cpp
   materials/test_models.cpp
+  grid/test_mac_grid.cpp
+  grid/test_sparse_grid.cpp
+  particles/test_material_runs.cpp
   p2g/test_particles_to_grid.cpp
+  p2g/test_transfer_paths.cpp
+  grid_update/test_pressure_projection.cpp
+  grid_update/test_viscosity.cpp
+  g2p/test_grid_to_particles.cpp
   particle_update/test_particle_checks.cpp
   step/test_simulation.cpp
   step/test_projection.cpp
@@ -36,4 +44,15 @@ if(MATPOINT_SANITIZE)
 else()
   catch_discover_tests(matpoint_tests TEST_SPEC "~[slow]" PROPERTIES TIMEOUT 600)
   catch_discover_tests(matpoint_tests TEST_SPEC "[slow]" TEST_PREFIX "slow:" PROPERTIES LABELS slow TIMEOUT 1800)
+endif()
+
+# The layering and function-size rules of docs/architecture.md (scripts/check_layout.py).
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME "layout: no stage includes another stage or step/, only solvers/ include the stages, no function over 80 lines"
+           COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check_layout.py ${PROJECT_SOURCE_DIR})
+  if(MATPOINT_SANITIZE)
+    set_tests_properties("layout: no stage includes another stage or step/, only solvers/ include the stages, no function over 80 lines"
+                         PROPERTIES LABELS fast2d)
+  endif()
 endif()

@@ -186,40 +186,90 @@ void write_run_record(const fs::path& out, const RunOptions& o, const std::strin
     if (ec) throw IoError(path.string() + ": cannot replace: " + ec.message());
 }
 
+/// The output of a run: the particle cache and stats.csv, new (with frame 0 written) or, for
+/// first > 1, continued after frame first - 1.
+struct RunOutput {
+    std::unique_ptr<ParticleCacheWriter> cache;
+    std::unique_ptr<StatsWriter> stats;
+};
+
+template <int dim, class T>
+RunOutput open_run_output(const LoadedScene<dim, T>& scene, const fs::path& out, int first) {
+    const Simulation<T, dim>& sim = *scene.sim;
+    RunOutput o;
+    if (first > 1) {
+        o.cache = std::make_unique<ParticleCacheWriter>(out.string(), dim, first);
+        o.stats = std::make_unique<StatsWriter>((out / "stats.csv").string(), dim, first);
+        return o;
+    }
+    std::vector<std::string> material_names, body_names;
+    for (const auto& m : sim.materials()) material_names.push_back(m.name);
+    for (const auto& b : sim.bodies()) body_names.push_back(b.name);
+    std::error_code ec;
+    fs::create_directories(out, ec);
+    if (ec) throw IoError(out.string() + ": cannot create output folder: " + ec.message());
+    fs::remove(checkpoint_path(out.string()), ec);  // an earlier run's (--force)
+    {
+        std::ofstream r(out / "scene.resolved.json");
+        r << scene.info.resolved.dump(2) << "\n";
+        if (!r) throw IoError((out / "scene.resolved.json").string() + ": cannot write");
+    }
+    o.cache = std::make_unique<ParticleCacheWriter>(out.string(), dim, double(sim.dx()), scene.info.resolved.dump(),
+                                                    material_names, body_names);
+    o.stats = std::make_unique<StatsWriter>((out / "stats.csv").string(), dim);
+    o.cache->write_frame(0, make_frame_data(sim.particles(), 0.0));
+    o.stats->write_row(0, stats_values(sim, StepSummary{}, 0.0, ProjectionStats{}));
+    return o;
+}
+
+/// Steps to the end of frame f; with --on-instability retry a failed frame starts again from its
+/// start with dt halved, up to max_retries times. Returns false (after printing why) when the run
+/// has failed.
+template <class T, int dim>
+bool advance_frame(Simulation<T, dim>& sim, const RunOptions& o, int f, double t_frame, const fs::path& out, bool tty,
+                   StepSummary& s) {
+    std::optional<SimulationState<T, dim>> start;  // the frame's start state to roll back to
+    if (o.retry) start = sim.state();
+    for (int attempt = 0;; ++attempt) {
+        try {
+            s = sim.advance_to(T(t_frame), &g_interrupted);
+            return true;
+        } catch (const SimulationError& e) {
+            if (!o.retry || attempt == max_retries) {
+                std::fprintf(stderr, "%smatpoint: simulation failed: %s (frames 0..%d in %s are intact)\n",
+                             !o.quiet && tty ? "\n" : "", e.what(), f - 1, out.string().c_str());
+                return false;
+            }
+            sim.restore(*start);
+            sim.set_dt_scale(sim.dt_scale() / T(2));
+            std::fprintf(stderr, "matpoint: frame %d: %s; retry %d of %d from t = %s s with dt x %s\n", f, e.what(),
+                         attempt + 1, max_retries, format_number(double(sim.time())).c_str(),
+                         format_number(double(sim.dt_scale())).c_str());
+        }
+    }
+}
+
+/// The closing lines of a completed run: frames, particles, speed, the stages and the active grids.
+template <class T, int dim>
+void print_run_summary(const Simulation<T, dim>& sim, int frames, const fs::path& out, long total_steps, double total_wall) {
+    const double rate = total_wall > 0 ? double(total_steps) * double(sim.particles().size()) / total_wall : 0;
+    std::printf("matpoint: wrote %d frames of %zu particles to %s (particles.h5, particles.xdmf, stats.csv); "
+                "%ld steps in %.2f s, %.3g particle-steps/s\n",
+                frames + 1, sim.particles().size(), out.string().c_str(), total_steps, total_wall, rate);
+    std::string active = std::to_string(sim.active_blocks()) + " grid blocks";
+    if (sim.sequence() == StepSequence::projection) active = std::to_string(sim.active_cells()) + " MAC cells";
+    else if (sim.sequence() == StepSequence::mpm_then_projection) active += ", " + std::to_string(sim.active_cells()) + " MAC cells";
+    std::printf("  stages: %s\n  active at the end: %s\n", sim.stages().c_str(), active.c_str());
+}
+
 /// Simulates frames first..frames of a loaded scene into `out`; first > 1 continues a run whose
 /// state sim already holds (resume).
 template <int dim, class T>
 int run_loaded(LoadedScene<dim, T>& scene, const RunOptions& o, const fs::path& out, int first) {
     Simulation<T, dim>& sim = *scene.sim;
     sim.set_strict_solves(o.strict_solves);
-    std::vector<std::string> material_names;
-    for (const auto& m : sim.materials()) material_names.push_back(m.name);
-    std::vector<std::string> body_names;
-    for (const auto& b : sim.bodies()) body_names.push_back(b.name);
-
-    std::unique_ptr<ParticleCacheWriter> cache;
-    std::unique_ptr<StatsWriter> stats;
-    if (first > 1) {
-        cache = std::make_unique<ParticleCacheWriter>(out.string(), dim, first);
-        stats = std::make_unique<StatsWriter>((out / "stats.csv").string(), dim, first);
-    } else {
-        std::error_code ec;
-        fs::create_directories(out, ec);
-        if (ec) throw IoError(out.string() + ": cannot create output folder: " + ec.message());
-        fs::remove(checkpoint_path(out.string()), ec);  // an earlier run's (--force)
-        {
-            std::ofstream r(out / "scene.resolved.json");
-            r << scene.info.resolved.dump(2) << "\n";
-            if (!r) throw IoError((out / "scene.resolved.json").string() + ": cannot write");
-        }
-        cache = std::make_unique<ParticleCacheWriter>(out.string(), dim, double(sim.dx()), scene.info.resolved.dump(),
-                                                      material_names, body_names);
-        stats = std::make_unique<StatsWriter>((out / "stats.csv").string(), dim);
-        cache->write_frame(0, make_frame_data(sim.particles(), 0.0));
-        stats->write_row(0, stats_values(sim, StepSummary{}, 0.0, ProjectionStats{}));
-    }
+    RunOutput output = open_run_output(scene, out, first);
     write_run_record(out, o, scene.info.file, false);
-
     const double frame_dt = 1.0 / scene.info.frame_rate;
     const int frames = std::max(1, int(std::ceil(scene.info.end_time / frame_dt - 1e-9)));
     long total_steps = 0;
@@ -231,29 +281,9 @@ int run_loaded(LoadedScene<dim, T>& scene, const RunOptions& o, const fs::path& 
                      sim.particles().size(), frames, format_number(scene.info.end_time).c_str());
     const InterruptGuard interrupts;  // SIGINT / SIGTERM: finish the step, write it, exit 130
     for (int f = first; f <= frames; ++f) {
-        const double t_frame = std::min(scene.info.end_time, f * frame_dt);
         const auto t0 = std::chrono::steady_clock::now();
         StepSummary s;
-        // --on-instability retry: the frame's start state to roll back to.
-        std::optional<SimulationState<T, dim>> start;
-        if (o.retry) start = sim.state();
-        for (int attempt = 0;; ++attempt) {
-            try {
-                s = sim.advance_to(T(t_frame), &g_interrupted);
-                break;
-            } catch (const SimulationError& e) {
-                if (!o.retry || attempt == max_retries) {
-                    std::fprintf(stderr, "%smatpoint: simulation failed: %s (frames 0..%d in %s are intact)\n",
-                                 !o.quiet && progress.tty ? "\n" : "", e.what(), f - 1, out.string().c_str());
-                    return 3;
-                }
-                sim.restore(*start);
-                sim.set_dt_scale(sim.dt_scale() / T(2));
-                std::fprintf(stderr, "matpoint: frame %d: %s; retry %d of %d from t = %s s with dt x %s\n", f, e.what(),
-                             attempt + 1, max_retries, format_number(double(sim.time())).c_str(),
-                             format_number(double(sim.dt_scale())).c_str());
-            }
-        }
+        if (!advance_frame(sim, o, f, std::min(scene.info.end_time, f * frame_dt), out, progress.tty, s)) return 3;
         const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         total_steps += s.steps;
         total_wall += wall;
@@ -262,8 +292,8 @@ int run_loaded(LoadedScene<dim, T>& scene, const RunOptions& o, const fs::path& 
             std::fprintf(stderr, "%smatpoint: frame %d: %d linear solve%s stopped at the iteration limit; first: %s\n",
                          !o.quiet && progress.tty ? "\n" : "", f, solves.at_limit, solves.at_limit > 1 ? "s" : "",
                          solves.limit_message().c_str());
-        cache->write_frame(f, make_frame_data(sim.particles(), double(sim.time())));
-        stats->write_row(f, stats_values(sim, s, wall, solves));
+        output.cache->write_frame(f, make_frame_data(sim.particles(), double(sim.time())));
+        output.stats->write_row(f, stats_values(sim, s, wall, solves));
         if (g_interrupted.load()) {
             // The last frame holds the state where the step ended (its time is not a frame time);
             // resume goes back to the last checkpoint, which is at a frame time.
@@ -281,14 +311,7 @@ int run_loaded(LoadedScene<dim, T>& scene, const RunOptions& o, const fs::path& 
     write_run_record(out, o, scene.info.file, true);
     std::error_code ec;
     fs::remove(checkpoint_path(out.string()), ec);  // the run is complete: nothing to resume
-    const double rate = total_wall > 0 ? double(total_steps) * double(sim.particles().size()) / total_wall : 0;
-    std::printf("matpoint: wrote %d frames of %zu particles to %s (particles.h5, particles.xdmf, stats.csv); "
-                "%ld steps in %.2f s, %.3g particle-steps/s\n",
-                frames + 1, sim.particles().size(), out.string().c_str(), total_steps, total_wall, rate);
-    std::string active = std::to_string(sim.active_blocks()) + " grid blocks";
-    if (sim.sequence() == StepSequence::projection) active = std::to_string(sim.active_cells()) + " MAC cells";
-    else if (sim.sequence() == StepSequence::mpm_then_projection) active += ", " + std::to_string(sim.active_cells()) + " MAC cells";
-    std::printf("  stages: %s\n  active at the end: %s\n", sim.stages().c_str(), active.c_str());
+    print_run_summary(sim, frames, out, total_steps, total_wall);
     return 0;
 }
 

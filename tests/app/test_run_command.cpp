@@ -486,3 +486,40 @@ TEST_CASE("on instability: stop exits 3 at once, retry halves dt until the frame
     CHECK(frames >= 1);
     for (int f = 0; f < frames; ++f) CHECK(read_frame((out / "particles.h5").string(), f).n == 192);
 }
+
+TEST_CASE("solves at their limit: logged once per frame with the residual, counted in stats.csv, fatal with "
+          "--strict-solves",
+          "[app][2d][projection]") {
+    // A projection-water column, its pressure solve cut to 2 CG iterations.
+    const fs::path scene = write_scene("matpoint_test_solves.json", R"({
+      "dim": 2, "domain": {"min": [0, 0], "max": [0.5, 0.5]}, "dx": 0.025, "gravity": [0, -9.81],
+      "end_time": 0.1, "frame_rate": 20, "solver": {"fluid": "projection", "cfl": 1},
+      "bodies": [{"name": "water", "material": "water_fast", "shape": {"type": "box", "min": [0, 0], "max": [0.2, 0.3]}}]
+    })");
+    const fs::path out = fs::temp_directory_path() / "matpoint_test_solves";
+    const std::string set = " --set /solver/pressure_max_iterations=2";
+    fs::remove_all(out);
+    std::string err;
+    REQUIRE(run_matpoint("run " + scene.string() + " --out " + out.string() + " --quiet" + set, &err) == 0);
+    INFO(err);
+    CHECK(err.find("matpoint: frame 1: ") != std::string::npos);
+    CHECK(err.find("linear solves stopped at the iteration limit; first: the pressure solve stopped at its "
+                   "iteration limit (2) with relative residual ") != std::string::npos);
+    CHECK(err.find("matpoint: frame 2: ") != std::string::npos);
+    // stats.csv: the last column counts them (frame 0 none).
+    std::istringstream stats(read_text(out / "stats.csv"));
+    std::string header, row0, row1;
+    std::getline(stats, header), std::getline(stats, row0), std::getline(stats, row1);
+    CHECK(header.substr(header.rfind(',') + 1) == "solves_at_limit");
+    CHECK(row0.substr(row0.rfind(',') + 1) == "0");
+    CHECK(std::stod(row1.substr(row1.rfind(',') + 1)) >= 1);
+    // --strict-solves: the first step stops the run, exit 3, one line.
+    REQUIRE(run_matpoint("run " + scene.string() + " --out " + out.string() + " --force --quiet --strict-solves" + set, &err) == 3);
+    CHECK(err.find("step 1, t=") != std::string::npos);
+    CHECK(err.find("the pressure solve stopped at its iteration limit (2)") != std::string::npos);
+    CHECK(err.find("(--strict-solves)") != std::string::npos);
+    CHECK(std::count(err.begin(), err.end(), '\n') == 1);
+    // A scene whose solves converge says nothing.
+    REQUIRE(run_matpoint("run " + scene.string() + " --out " + out.string() + " --force --quiet --strict-solves", &err) == 0);
+    CHECK(err.find("iteration limit") == std::string::npos);
+}

@@ -3,8 +3,10 @@
 
 #include <cmath>
 #include <map>
+#include <stdexcept>
 #include <tbb/global_control.h>
 
+#include "../fluid_helpers.h"
 #include "../helpers.h"
 #include "matpoint/core/errors.h"
 #include "matpoint/geometry/shapes.h"
@@ -439,4 +441,66 @@ TEST_CASE("sparse grid: the same particles in a domain 8x larger touch the same 
         return std::pair{sim.grid().block_count(), sim.grid().node_count()};
     };
     CHECK(blocks(1.0) == blocks(2.0));
+}
+
+TEST_CASE("start(): the solvers are chosen once from the bodies; nothing steps before it", "[step][2d]") {
+    auto make = [](const char* fluid_model) {
+        Simulation<double, 2> sim = make_sim<2>(0.02, Vec<double, 2>(0, -9.81));
+        const int jelly_mat = sim.add_material(test::material_from<2>(jelly, "jelly"));
+        const int water = sim.add_material(test::material_from<2>(fluid_model, "water"));
+        test::add_body<2>(sim, "jelly", jelly_mat, test::box<2>(Vec<double, 2>(0.6, 0.1), Vec<double, 2>(0.7, 0.2)), 4,
+                          Vec<double, 2>::Zero());
+        test::add_body<2>(sim, "water", water, test::box<2>(Vec<double, 2>(0, 0), Vec<double, 2>(0.3, 0.3)), 4,
+                          Vec<double, 2>::Zero());
+        return sim;
+    };
+    Simulation<double, 2> mpm = make(R"({"model": "volumetric_fluid", "density": 1000, "bulk_modulus": 1e5})");
+    CHECK_THROWS_AS(mpm.advance_one_step(1e-4), std::logic_error);
+    CHECK_THROWS_AS(mpm.stages(), std::logic_error);
+    CHECK_THROWS_AS(mpm.state(), std::logic_error);
+    mpm.start();
+    CHECK_THROWS_AS(mpm.start(), std::logic_error);
+    CHECK(mpm.sequence() == StepSequence::mpm);
+    CHECK(mpm.mpm() != nullptr);
+    CHECK(mpm.projection_solver() == nullptr);
+    CHECK(mpm.mpm()->materials_owned().all());
+    CHECK(mpm.stages().rfind("MPM (quadratic, APIC)", 0) == 0);
+
+    Simulation<double, 2> mixed = make(R"({"model": "incompressible_fluid", "density": 1000})");
+    mixed.start();
+    CHECK(mixed.sequence() == StepSequence::mpm_then_projection);
+    REQUIRE(mixed.mpm() != nullptr);
+    REQUIRE(mixed.projection_solver() != nullptr);
+    // Each solver owns its bodies' particles: the jelly (material 0) MPM, the water (1) the projection.
+    CHECK(mixed.mpm()->materials_owned().contains(0));
+    CHECK(!mixed.mpm()->materials_owned().contains(1));
+    CHECK(mixed.projection_solver()->materials_owned().contains(1));
+    CHECK(!mixed.projection_solver()->materials_owned().contains(0));
+    CHECK(mixed.stages().find("; then projection (quadratic, APIC)") != std::string::npos);
+    mixed.advance_to(0.01);
+    CHECK(mixed.active_blocks() > 0);
+    CHECK(mixed.active_cells() > 0);
+    CHECK(mixed.fluid_volume() == Approx(0.09).epsilon(0.05));
+}
+
+TEST_CASE("strict solves: a pressure solve at its iteration limit fails the step with its residual", "[step][2d][projection]") {
+    SolverSettings s;
+    s.pressure_max_iterations = 1;
+    Simulation<double, 2> sim = test::fluid_scene<2>(Vec<double, 2>(0.4, 0.3), 0.01, Vec<double, 2>(0.1, 0.2), s);
+    sim.advance_one_step(2e-3);  // not strict: the step is taken, and the solve's report kept
+    CHECK(sim.last_projection().at_limit >= 1);
+    CHECK(sim.last_projection().limit_solve == "pressure");
+    CHECK(sim.last_projection().limit_iterations == 1);
+    CHECK(sim.take_projection_stats().at_limit >= 1);
+    CHECK(sim.take_projection_stats().at_limit == 0);  // taken: reset
+    sim.set_strict_solves(true);
+    try {
+        sim.advance_one_step(2e-3);
+        FAIL("expected SimulationError");
+    } catch (const SimulationError& e) {
+        const std::string m = e.what();
+        INFO(m);
+        CHECK(m.rfind("step 2, t=", 0) == 0);
+        CHECK(m.find("the pressure solve stopped at its iteration limit (1) with relative residual ") != std::string::npos);
+    }
 }

@@ -94,7 +94,7 @@ struct SolverSettings {
     // Projection fluids (incompressible_fluid):
     Advection advection = Advection::rk2;
     double pressure_tolerance = 1e-6;  ///< relative divergence max |div u| dx / max |u|
-    int pressure_max_iterations = 2000;
+    int pressure_max_iterations = 2000;  ///< CG iterations of the pressure and volume-correction solves
     /// Volume correction strength beta: cells denser than rest get the divergence target
     /// beta (rho / rho0 - 1) / dt (0: off).
     double volume_correction = 0.5;

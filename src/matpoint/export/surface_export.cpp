@@ -63,34 +63,12 @@ std::vector<std::size_t> surface_particles(const FrameData& f, const CacheScene&
     return rows;
 }
 
-SurfaceSummary write_surface(const FrameData& f, const CacheScene& scene, const SurfaceSettings& s,
-                             const std::string& vdb_path, const std::string& obj_path) {
-    if (f.dim != 3)
-        throw InputError(scene.path + ": a " + std::to_string(f.dim) +
-                         "D cache has no surface to export (vdb and obj need a 3D cache; use ply or vtk)");
-    if (!(s.voxel > 0.05 && s.voxel <= 2)) throw InputError("--voxel: expected a fraction of the spacing in (0.05, 2]");
-    init_openvdb();
-    const std::vector<std::size_t> rows = surface_particles(f, scene, s.all_particles);
-    SurfaceSummary summary;
-    summary.particles = rows.size();
-
-    // Particle volumes and the spacing h (the mean of V^(1/3)).
-    std::vector<double> volume(rows.size());
-    double spacing_sum = 0;
-    for (std::size_t k = 0; k < rows.size(); ++k) {
-        const std::size_t i = rows[k];
-        const int m = f.material[i];
-        const double density = m >= 0 && std::size_t(m) < scene.materials.size() ? scene.materials[std::size_t(m)].density : 0.0;
-        volume[k] = density > 0 ? f.mass[i] / density : std::pow(0.5 * scene.dx, 3);
-        spacing_sum += std::cbrt(volume[k]);
-    }
-    const double h = rows.empty() ? 0.5 * scene.dx : spacing_sum / double(rows.size());
-    const double vs = s.voxel * h;
-    summary.voxel_size = vs;
-    const auto transform = openvdb::math::Transform::createLinearTransform(vs);
-
-    // Volume fraction, splatted in fixed chunks of particles (each into its own grid, in parallel),
-    // then summed in chunk order: the same sums in the same order for any thread count.
+/// The volume fraction phi = sum V_p W(|x - x_p| / h) / (pi h^3) of the particles `rows` on a
+/// grid of voxel vs, splatted in fixed chunks of particles (each into its own grid, in parallel),
+/// then summed in chunk order: the same sums in the same order for any thread count.
+openvdb::FloatGrid::Ptr volume_fraction(const FrameData& f, const std::vector<std::size_t>& rows,
+                                        const std::vector<double>& volume, double h, double vs,
+                                        const openvdb::math::Transform::Ptr& transform) {
     constexpr std::size_t chunk = 8192;
     const std::size_t chunks = (rows.size() + chunk - 1) / chunk;
     std::vector<openvdb::FloatGrid::Ptr> parts(chunks);
@@ -122,7 +100,64 @@ SurfaceSummary write_surface(const FrameData& f, const CacheScene& scene, const 
     openvdb::FloatGrid::Ptr fraction = openvdb::FloatGrid::create(0.0f);
     fraction->setTransform(transform);
     for (auto& p : parts) openvdb::tools::compSum(*fraction, *p);
-    parts.clear();
+    return fraction;
+}
+
+/// Writes the level set to vdb_path and its mesh to obj_path (either may be empty: not written).
+void write_surface_files(const openvdb::FloatGrid::Ptr& surface, const FrameData& f, std::size_t particles, double vs,
+                         const std::string& vdb_path, const std::string& obj_path) {
+    if (!vdb_path.empty()) {
+        const std::string tmp = vdb_path + ".tmp";
+        try {
+            openvdb::io::File file(tmp);
+            file.write({surface});
+            file.close();
+        } catch (const openvdb::Exception& e) {
+            throw IoError(vdb_path + ": cannot write: " + e.what());
+        }
+        std::error_code ec;
+        std::filesystem::rename(tmp, vdb_path, ec);
+        if (ec) throw IoError(vdb_path + ": cannot replace: " + ec.message());
+    }
+    if (!obj_path.empty()) {
+        const TriangleMesh m = surface->activeVoxelCount() > 0 ? mesh_of(*surface) : TriangleMesh{};
+        try {
+            write_obj(m, obj_path,
+                      "matpoint fluid surface, t = " + format_number(f.time) + " s, " + std::to_string(particles) +
+                          " particles, voxel " + format_number(vs) + " m");
+        } catch (const MeshError& e) {
+            throw IoError(e.what());
+        }
+    }
+}
+
+SurfaceSummary write_surface(const FrameData& f, const CacheScene& scene, const SurfaceSettings& s,
+                             const std::string& vdb_path, const std::string& obj_path) {
+    if (f.dim != 3)
+        throw InputError(scene.path + ": a " + std::to_string(f.dim) +
+                         "D cache has no surface to export (vdb and obj need a 3D cache; use ply or vtk)");
+    if (!(s.voxel > 0.05 && s.voxel <= 2)) throw InputError("--voxel: expected a fraction of the spacing in (0.05, 2]");
+    init_openvdb();
+    const std::vector<std::size_t> rows = surface_particles(f, scene, s.all_particles);
+    SurfaceSummary summary;
+    summary.particles = rows.size();
+
+    // Particle volumes and the spacing h (the mean of V^(1/3)).
+    std::vector<double> volume(rows.size());
+    double spacing_sum = 0;
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+        const std::size_t i = rows[k];
+        const int m = f.material[i];
+        const double density = m >= 0 && std::size_t(m) < scene.materials.size() ? scene.materials[std::size_t(m)].density : 0.0;
+        volume[k] = density > 0 ? f.mass[i] / density : std::pow(0.5 * scene.dx, 3);
+        spacing_sum += std::cbrt(volume[k]);
+    }
+    const double h = rows.empty() ? 0.5 * scene.dx : spacing_sum / double(rows.size());
+    const double vs = s.voxel * h;
+    summary.voxel_size = vs;
+    const auto transform = openvdb::math::Transform::createLinearTransform(vs);
+
+    openvdb::FloatGrid::Ptr fraction = volume_fraction(f, rows, volume, h, vs, transform);
 
     // phi = 1/2 - fraction is negative inside; its zero contour becomes a signed-distance band.
     openvdb::FloatGrid::Ptr surface;
@@ -143,29 +178,7 @@ SurfaceSummary write_surface(const FrameData& f, const CacheScene& scene, const 
     surface->insertMeta("particles", openvdb::Int64Metadata(openvdb::Int64(rows.size())));
     summary.active_voxels = std::size_t(surface->activeVoxelCount());
 
-    if (!vdb_path.empty()) {
-        const std::string tmp = vdb_path + ".tmp";
-        try {
-            openvdb::io::File file(tmp);
-            file.write({surface});
-            file.close();
-        } catch (const openvdb::Exception& e) {
-            throw IoError(vdb_path + ": cannot write: " + e.what());
-        }
-        std::error_code ec;
-        std::filesystem::rename(tmp, vdb_path, ec);
-        if (ec) throw IoError(vdb_path + ": cannot replace: " + ec.message());
-    }
-    if (!obj_path.empty()) {
-        const TriangleMesh m = surface->activeVoxelCount() > 0 ? mesh_of(*surface) : TriangleMesh{};
-        try {
-            write_obj(m, obj_path,
-                      "matpoint fluid surface, t = " + format_number(f.time) + " s, " + std::to_string(rows.size()) +
-                          " particles, voxel " + format_number(vs) + " m");
-        } catch (const MeshError& e) {
-            throw IoError(e.what());
-        }
-    }
+    write_surface_files(surface, f, rows.size(), vs, vdb_path, obj_path);
     return summary;
 }
 

@@ -20,25 +20,128 @@
 
 namespace matpoint {
 
+namespace g2p_detail {
+
+// The window holds each node's velocity as a pack: (v, v) in 2D, so that one multiply-add per
+// node sums w v in the first lane pair and a w v in the second; (v, 0) in 3D.
+
+/// FLIP's sum w (v - v_old) over one stencil row starting at window node l.
+template <class Kernel, class T, int dim>
+[[gnu::always_inline]] inline Pack4<T> row_change(const Stencil<Kernel, T, dim>& s, const Pack4<T>* wdv, int l) {
+    Pack4<T> d = s.w[0][0] * wdv[l];
+    for (int c = 1; c < Kernel::support; ++c) d += s.w[0][c] * wdv[l + c];
+    return d;
+}
+
+/// Separable sums over the rows of the stencil (x fastest), 2D: with integer offsets o,
+/// B = sum w v o^T, and C = D^-1 sum w v (x_i - x_p)^T = D^-1 dx (B - v_pic frac^T). C is formed in
+/// packs and written once: an Eigen C written element by element and then read as vectors stalls
+/// on store forwarding (a third of the loop's time, measured).
+template <class Kernel, bool Flip, class T>
+[[gnu::always_inline]] inline void gather_packed(const Stencil<Kernel, T, 2>& s, int base, const Pack4<T>* wv,
+                                                 const Pack4<T>* wdv, T scale, bool with_C, ParticleSet<T, 2>& p,
+                                                 std::size_t i, Vec<T, 2>& v_pic, Vec<T, 2>& dv) {
+    constexpr int S = Kernel::support, W = window_width<Kernel>();
+    using Pk = Pack4<T>;
+    std::array<Pk, S> wx;  // (w_a, w_a, a w_a, a w_a)
+    for (int c = 0; c < S; ++c) {
+        const T w = s.w[0][c];
+        wx[c] = Pk{w, w, T(c) * w, T(c) * w};
+    }
+    Pk sum0{}, sum1{}, dvs{};  // (sum w v, sum w o_x v), (sum w o_y v, -), FLIP's sum w (v - v_old)
+    for (int j = 0; j < S; ++j) {
+        const int l = base + j * W;
+        Pk acc = wx[0] * wv[l];
+        for (int c = 1; c < S; ++c) acc += wx[c] * wv[l + c];
+        const T wr = s.w[1][j];
+        sum0 += wr * acc;
+        sum1 += (T(j) * wr) * acc;
+        if constexpr (Flip) dvs += wr * row_change<Kernel, T, 2>(s, wdv, l);
+    }
+    v_pic = unpack<T, 2>(sum0);
+    const Pk B{sum0[2], sum0[3], sum1[0], sum1[1]};  // (B.col(0), B.col(1))
+    const Pk V{sum0[0], sum0[1], sum0[0], sum0[1]};
+    const Pk f{s.frac[0], s.frac[0], s.frac[1], s.frac[1]};
+    const Pk C = scale * (B + (-V) * f);
+    if (with_C)
+        store(C, p.C[i].data());  // column-major: the lanes' order
+    else
+        p.div_v[i] = C[0] + C[3];
+    if constexpr (Flip) dv = unpack<T, 2>(dvs);
+}
+
+/// The same in 3D: the columns of sum w v o^T accumulate as packs c0, c1, c2.
+template <class Kernel, bool Flip, class T>
+[[gnu::always_inline]] inline void gather_packed(const Stencil<Kernel, T, 3>& s, int base, const Pack4<T>* wv,
+                                                 const Pack4<T>* wdv, T scale, bool with_C, ParticleSet<T, 3>& p,
+                                                 std::size_t i, Vec<T, 3>& v_pic, Vec<T, 3>& dv) {
+    constexpr int S = Kernel::support, W = window_width<Kernel>();
+    using Pk = Pack4<T>;
+    Pk vp{}, c0{}, c1{}, c2{}, dvs{};
+    for (int k = 0; k < S; ++k)
+        for (int j = 0; j < S; ++j) {
+            const int l = base + (k * W + j) * W;
+            Pk rv = s.w[0][0] * wv[l], rvi{};
+            for (int c = 1; c < S; ++c) {
+                const Pk t = s.w[0][c] * wv[l + c];
+                rv += t;
+                rvi += T(c) * t;
+            }
+            const T wr = s.w[1][j] * s.w[2][k];
+            vp += wr * rv;
+            c0 += wr * rvi;
+            c1 += (T(j) * wr) * rv;
+            c2 += (T(k) * wr) * rv;
+            if constexpr (Flip) dvs += wr * row_change<Kernel, T, 3>(s, wdv, l);
+        }
+    v_pic = unpack<T, 3>(vp);
+    const Pk k0 = scale * (c0 + (-s.frac[0]) * vp), k1 = scale * (c1 + (-s.frac[1]) * vp), k2 = scale * (c2 + (-s.frac[2]) * vp);
+    if (with_C) {
+        p.C[i].col(0) = unpack<T, 3>(k0);
+        p.C[i].col(1) = unpack<T, 3>(k1);
+        p.C[i].col(2) = unpack<T, 3>(k2);
+    } else {
+        p.div_v[i] = k0[0] + k1[1] + k2[2];
+    }
+    if constexpr (Flip) dv = unpack<T, 3>(dvs);
+}
+
+/// The per-node reference: v_pic = sum w v, C = sum v g^T / dx with the kernel's gradient weight
+/// (bspline.h), FLIP's sum w (v - v_old).
+template <class Kernel, bool Flip, class T, int dim>
+[[gnu::always_inline]] inline void gather_reference(const SparseGrid<T, dim>& grid, std::size_t pb,
+                                                    const Stencil<Kernel, T, dim>& s, const Pack4<T>* wv,
+                                                    const Pack4<T>* wdv, ParticleSet<T, dim>& p, std::size_t i,
+                                                    Vec<T, dim>& v_pic, Vec<T, dim>& dv) {
+    v_pic.setZero();
+    Mat<T, dim> C = Mat<T, dim>::Zero();
+    grid.for_each_window_stencil_node(pb, s, [&](int l, T w, const Vec<T, dim>&, const IVec<dim>& o) {
+        const Vec<T, dim> vn = unpack<T, dim>(wv[l]);
+        v_pic += w * vn;
+        const Vec<T, dim> g = s.gradient_weight(o);
+        for (int b = 0; b < dim; ++b) C.col(b) += vn * g[b];
+        if constexpr (Flip) dv += w * unpack<T, dim>(wdv[l]);
+    });
+    C *= grid.inv_dx();
+    p.set_velocity_gradient(i, C);
+}
+
+}  // namespace g2p_detail
+
 /// Flip: the FLIP blend (compile-time, so that the node loop carries no flag). Path: the packed
 /// stencil sums (B-splines), or the per-node reference. Only the particles of the materials in
 /// `mpm` are gathered to.
 template <class Kernel, bool Flip, TransferPath Path, class T, int dim>
 void grid_to_particles(const SparseGrid<T, dim>& grid, const MaterialMask& mpm, const StepPlan<T, dim>& plan,
                        ParticleSet<T, dim>& p) {
-    const T inv_dx = grid.inv_dx();
-    constexpr bool flip = Flip;
     const T r = plan.flip_ratio;
     const auto& v = grid.velocity();
     const auto& v_old = grid.old_velocity();
     const auto& blocks = grid.particle_blocks();
     const bool with_C = p.stores_C();  // else only tr C (particle_set.h)
+    const T scale = T(Kernel::inertia_inverse) * grid.inv_dx();  // D^-1 dx
     constexpr int WS = window_size<Kernel, dim>();
-    constexpr int W = window_width<Kernel>();
-    constexpr int S = Kernel::support;
     using P4 = Pack4<T>;
-    // A window node's velocity as a pack: in 2D (v, v), so that one multiply-add per node sums
-    // w v in the first lane pair and a w v in the second; in 3D (v, 0).
     auto node_pack = [](const Vec<T, dim>& u) {
         if constexpr (dim == 2)
             return pack_twice<T>(u);
@@ -48,100 +151,22 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const MaterialMask& mpm, 
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks.size()), [&](const tbb::blocked_range<std::size_t>& range) {
         // The block's window of node velocities (and their change, for FLIP), gathered once.
         std::array<P4, WS> wv;
-        std::array<P4, flip ? WS : 1> wdv;
+        std::array<P4, Flip ? WS : 1> wdv;
         for (std::size_t pb = range.begin(); pb != range.end(); ++pb) {
             grid.template for_each_window_node<Kernel>(pb, [&](int l, std::size_t n) {
                 wv[l] = node_pack(v[n]);
-                if constexpr (flip) wdv[l] = pack<T, dim>(Vec<T, dim>(v[n] - v_old[n]));
+                if constexpr (Flip) wdv[l] = pack<T, dim>(Vec<T, dim>(v[n] - v_old[n]));
             });
             for (std::uint32_t i = blocks[pb].begin; i < blocks[pb].end; ++i) {
                 if (!mpm.contains(p.material[i])) continue;  // another solver's particle
                 const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
                 Vec<T, dim> v_pic, dv = Vec<T, dim>::Zero();
-                if constexpr (Kernel::mls && Path == TransferPath::packed) {
-                    // Separable sums over the rows of the stencil (x fastest): with integer offsets o,
-                    // B = sum w v o^T, and C = D^-1 sum w v (x_i - x_p)^T = D^-1 dx (B - v_pic frac^T).
-                    // C is formed in packs and written once: an Eigen C written element by element
-                    // and then read as vectors stalls on store forwarding (a third of the loop's
-                    // time, measured).
-                    const T scale = T(Kernel::inertia_inverse) * inv_dx;
-                    const int base = grid.window_index(pb, s);
-                    P4 dvs{};  // FLIP: sum w (v - v_old)
-                    auto row_change = [&](int l) {
-                        P4 d = s.w[0][0] * wdv[l];
-                        for (int c = 1; c < S; ++c) d += s.w[0][c] * wdv[l + c];
-                        return d;
-                    };
-                    (void)row_change;  // unused without FLIP
-                    if constexpr (dim == 2) {
-                        std::array<P4, S> wx;  // (w_a, w_a, a w_a, a w_a)
-                        for (int c = 0; c < S; ++c) {
-                            const T w = s.w[0][c];
-                            wx[c] = P4{w, w, T(c) * w, T(c) * w};
-                        }
-                        P4 sum0{}, sum1{};  // (sum w v, sum w o_x v), (sum w o_y v, -)
-                        for (int j = 0; j < S; ++j) {
-                            const int l = base + j * W;
-                            P4 acc = wx[0] * wv[l];
-                            for (int c = 1; c < S; ++c) acc += wx[c] * wv[l + c];
-                            const T wr = s.w[1][j];
-                            sum0 += wr * acc;
-                            sum1 += (T(j) * wr) * acc;
-                            if constexpr (flip) dvs += wr * row_change(l);
-                        }
-                        v_pic = unpack<T, dim>(sum0);
-                        const P4 B{sum0[2], sum0[3], sum1[0], sum1[1]};  // (B.col(0), B.col(1))
-                        const P4 V{sum0[0], sum0[1], sum0[0], sum0[1]};
-                        const P4 f{s.frac[0], s.frac[0], s.frac[1], s.frac[1]};
-                        const P4 C = scale * (B + (-V) * f);
-                        if (with_C)
-                            store(C, p.C[i].data());  // column-major: the lanes' order
-                        else
-                            p.div_v[i] = C[0] + C[3];
-                    } else {
-                        P4 vp{}, c0{}, c1{}, c2{};
-                        for (int k = 0; k < S; ++k)
-                            for (int j = 0; j < S; ++j) {
-                                const int l = base + (k * W + j) * W;
-                                P4 rv = s.w[0][0] * wv[l], rvi{};
-                                for (int c = 1; c < S; ++c) {
-                                    const P4 t = s.w[0][c] * wv[l + c];
-                                    rv += t;
-                                    rvi += T(c) * t;
-                                }
-                                const T wr = s.w[1][j] * s.w[2][k];
-                                vp += wr * rv;
-                                c0 += wr * rvi;
-                                c1 += (T(j) * wr) * rv;
-                                c2 += (T(k) * wr) * rv;
-                                if constexpr (flip) dvs += wr * row_change(l);
-                            }
-                        v_pic = unpack<T, dim>(vp);
-                        const P4 k0 = scale * (c0 + (-s.frac[0]) * vp), k1 = scale * (c1 + (-s.frac[1]) * vp),
-                                 k2 = scale * (c2 + (-s.frac[2]) * vp);
-                        if (with_C) {
-                            p.C[i].col(0) = unpack<T, dim>(k0);
-                            p.C[i].col(1) = unpack<T, dim>(k1);
-                            p.C[i].col(2) = unpack<T, dim>(k2);
-                        } else {
-                            p.div_v[i] = k0[0] + k1[1] + k2[2];
-                        }
-                    }
-                    if constexpr (flip) dv = unpack<T, dim>(dvs);
-                } else {
-                    v_pic.setZero();
-                    Mat<T, dim> C = Mat<T, dim>::Zero();
-                    grid.for_each_window_stencil_node(pb, s, [&](int l, T w, const Vec<T, dim>&, const IVec<dim>& o) {
-                        const Vec<T, dim> vn = unpack<T, dim>(wv[l]);
-                        v_pic += w * vn;
-                        const Vec<T, dim> g = s.gradient_weight(o);
-                        for (int b = 0; b < dim; ++b) C.col(b) += vn * g[b];
-                        if constexpr (flip) dv += w * unpack<T, dim>(wdv[l]);
-                    });
-                    C *= inv_dx;
-                    p.set_velocity_gradient(i, C);
-                }
-                if constexpr (flip)
+                if constexpr (Kernel::mls && Path == TransferPath::packed)
+                    g2p_detail::gather_packed<Kernel, Flip>(s, grid.window_index(pb, s), wv.data(), wdv.data(), scale, with_C,
+                                                            p, i, v_pic, dv);
+                else
+                    g2p_detail::gather_reference<Kernel, Flip>(grid, pb, s, wv.data(), wdv.data(), p, i, v_pic, dv);
+                if constexpr (Flip)
                     p.v[i] = r * (p.v[i] + dv) + (T(1) - r) * v_pic;
                 else
                     p.v[i] = v_pic;

@@ -130,8 +130,9 @@ MeshSolid::MeshSolid(TriangleMesh input, InsideMethod inside, MeshRepair repair,
     }
 }
 
-void MeshSolid::build(TriangleMesh input, InsideMethod inside, MeshRepair repair, const std::string& name) {
-    // Soup -> consistently oriented surface mesh (CGAL's soup repair drops degenerate faces).
+namespace {
+/// Soup -> consistently oriented surface mesh (CGAL's soup repair drops degenerate faces).
+void soup_to_mesh(const TriangleMesh& input, const std::string& name, SurfaceMesh& mesh) {
     std::vector<Point> points;
     for (const auto& v : input.vertices) points.push_back(to_point(v));
     std::vector<std::vector<std::size_t>> polygons;
@@ -143,8 +144,13 @@ void MeshSolid::build(TriangleMesh input, InsideMethod inside, MeshRepair repair
     });
     if (polygons.empty()) throw MeshError(name + ": degenerate mesh (every triangle has zero area)");
     PMP::orient_polygon_soup(points, polygons);
-    SurfaceMesh& mesh = m_impl->mesh;
     PMP::polygon_soup_to_polygon_mesh(points, polygons, mesh);
+}
+}  // namespace
+
+void MeshSolid::build(TriangleMesh input, InsideMethod inside, MeshRepair repair, const std::string& name) {
+    SurfaceMesh& mesh = m_impl->mesh;
+    soup_to_mesh(input, name, mesh);
     m_report.vertices = mesh.number_of_vertices();
     m_report.faces = mesh.number_of_faces();
 

@@ -89,78 +89,11 @@ public:
                 m_particle_keys[i] = key;
             }
         });
-        // Stable counting sort by block: the keys of the runs (few: the blocks of the last step and
-        // the ones particles moved into) are sorted and made unique, each particle finds its block
-        // by binary search, and a prefix sum places it. O(N) and deterministic; skipped entirely
-        // when no particle changed block.
+        // The sort is skipped entirely when no particle changed block.
         const bool sorted = std::is_sorted(m_particle_keys.begin(), m_particle_keys.end());
-        if (!sorted) {
-            m_run_keys.clear();
-            for (std::size_t i = 0; i < n; ++i)
-                if (i == 0 || m_particle_keys[i] != m_particle_keys[i - 1]) m_run_keys.push_back(m_particle_keys[i]);
-            std::sort(m_run_keys.begin(), m_run_keys.end());
-            m_run_keys.erase(std::unique(m_run_keys.begin(), m_run_keys.end()), m_run_keys.end());
-            // The particle keys become their block slots (so no second array is needed).
-            tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const auto& r) {
-                for (std::size_t i = r.begin(); i != r.end(); ++i)
-                    m_particle_keys[i] = std::uint64_t(
-                        std::lower_bound(m_run_keys.begin(), m_run_keys.end(), m_particle_keys[i]) - m_run_keys.begin());
-            });
-            m_count.assign(m_run_keys.size() + 1, 0);
-            for (std::size_t i = 0; i < n; ++i) ++m_count[m_particle_keys[i] + 1];
-            for (std::size_t b = 1; b < m_count.size(); ++b) m_count[b] += m_count[b - 1];
-            m_perm.resize(n);
-            for (std::size_t i = 0; i < n; ++i) m_perm[m_count[m_particle_keys[i]]++] = std::uint32_t(i);
-            p.permute(m_perm, m_visited);
-            ++m_reorders;
-        }
-
-        // The particle blocks: one per distinct key, in Morton order.
-        m_particle_blocks.clear();
-        m_particle_block_coords.clear();
-        for (std::size_t i = 0; i < n;) {
-            std::size_t j = i + 1;
-            if (sorted) {
-                while (j < n && m_particle_keys[j] == m_particle_keys[i]) ++j;
-            } else {
-                j = m_count[m_particle_blocks.size()];  // placing turned each block's start into its end
-            }
-            m_particle_blocks.push_back({std::uint32_t(i), std::uint32_t(j), -1});
-            m_particle_block_coords.push_back(particle_block(p.x[i], Kernel{}));
-            i = j;
-        }
-
-        // Active blocks: every particle block and its +1 neighbours, sorted by Morton key.
-        std::vector<std::uint64_t>& keys = m_keys;
-        keys.clear();
-        keys.reserve(m_particle_blocks.size() * neighbours);
-        for (const IVec<dim>& b : m_particle_block_coords)
-            for (int k = 0; k < neighbours; ++k) keys.push_back(morton_encode<dim>(b + neighbour_offset(k)));
-        std::sort(keys.begin(), keys.end());
-        keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
-
-        m_block_coords.resize(keys.size());
-        for (const IVec<dim>& b : m_particle_block_coords)
-            for (int k = 0; k < neighbours; ++k) {
-                const IVec<dim> c = b + neighbour_offset(k);
-                m_block_coords[find_block(morton_encode<dim>(c))] = c;
-            }
-        m_neighbour_table.resize(m_particle_blocks.size() * neighbours);
-        for (std::size_t pb = 0; pb < m_particle_blocks.size(); ++pb) {
-            const IVec<dim>& b = m_particle_block_coords[pb];
-            for (int k = 0; k < neighbours; ++k)
-                m_neighbour_table[pb * neighbours + k] = find_block(morton_encode<dim>(b + neighbour_offset(k)));
-            m_particle_blocks[pb].block = m_neighbour_table[pb * neighbours];
-        }
-
-        // Colours: 2^dim classes by block-coordinate parity.
-        for (auto& c : m_colours) c.clear();
-        for (std::size_t pb = 0; pb < m_particle_blocks.size(); ++pb) {
-            int colour = 0;
-            for (int a = 0; a < dim; ++a) colour |= (m_particle_block_coords[pb][a] & 1) << a;
-            m_colours[colour].push_back(std::uint32_t(pb));
-        }
-
+        if (!sorted) sort_by_block(p);
+        find_particle_blocks(p, Kernel{}, sorted);
+        activate_blocks();
         clear_nodes(keep_old_velocity);
     }
 
@@ -287,6 +220,82 @@ public:
     const std::vector<Vec<T, dim>>& old_velocity() const { return m_old_velocity; }
 
 private:
+    /// Stable counting sort by block: the keys of the runs (few: the blocks of the last step and
+    /// the ones particles moved into) are sorted and made unique, each particle finds its block
+    /// by binary search, and a prefix sum places it. O(N) and deterministic.
+    void sort_by_block(ParticleSet<T, dim>& p) {
+        const std::size_t n = p.size();
+        m_run_keys.clear();
+        for (std::size_t i = 0; i < n; ++i)
+            if (i == 0 || m_particle_keys[i] != m_particle_keys[i - 1]) m_run_keys.push_back(m_particle_keys[i]);
+        std::sort(m_run_keys.begin(), m_run_keys.end());
+        m_run_keys.erase(std::unique(m_run_keys.begin(), m_run_keys.end()), m_run_keys.end());
+        // The particle keys become their block slots (so no second array is needed).
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const auto& r) {
+            for (std::size_t i = r.begin(); i != r.end(); ++i)
+                m_particle_keys[i] = std::uint64_t(
+                    std::lower_bound(m_run_keys.begin(), m_run_keys.end(), m_particle_keys[i]) - m_run_keys.begin());
+        });
+        m_count.assign(m_run_keys.size() + 1, 0);
+        for (std::size_t i = 0; i < n; ++i) ++m_count[m_particle_keys[i] + 1];
+        for (std::size_t b = 1; b < m_count.size(); ++b) m_count[b] += m_count[b - 1];
+        m_perm.resize(n);
+        for (std::size_t i = 0; i < n; ++i) m_perm[m_count[m_particle_keys[i]]++] = std::uint32_t(i);
+        p.permute(m_perm, m_visited);
+        ++m_reorders;
+    }
+
+    /// The particle blocks: one per distinct key, in Morton order (sorted: the keys were in order
+    /// already; else sort_by_block's placing turned each block's start into its end).
+    template <class Kernel>
+    void find_particle_blocks(const ParticleSet<T, dim>& p, Kernel, bool sorted) {
+        const std::size_t n = p.size();
+        m_particle_blocks.clear();
+        m_particle_block_coords.clear();
+        for (std::size_t i = 0; i < n;) {
+            std::size_t j = i + 1;
+            if (sorted) {
+                while (j < n && m_particle_keys[j] == m_particle_keys[i]) ++j;
+            } else {
+                j = m_count[m_particle_blocks.size()];
+            }
+            m_particle_blocks.push_back({std::uint32_t(i), std::uint32_t(j), -1});
+            m_particle_block_coords.push_back(particle_block(p.x[i], Kernel{}));
+            i = j;
+        }
+    }
+
+    /// Active blocks: every particle block and its +1 neighbours, sorted by Morton key; the
+    /// neighbour table and the 2^dim colours by block-coordinate parity.
+    void activate_blocks() {
+        std::vector<std::uint64_t>& keys = m_keys;
+        keys.clear();
+        keys.reserve(m_particle_blocks.size() * neighbours);
+        for (const IVec<dim>& b : m_particle_block_coords)
+            for (int k = 0; k < neighbours; ++k) keys.push_back(morton_encode<dim>(b + neighbour_offset(k)));
+        std::sort(keys.begin(), keys.end());
+        keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+        m_block_coords.resize(keys.size());
+        for (const IVec<dim>& b : m_particle_block_coords)
+            for (int k = 0; k < neighbours; ++k) {
+                const IVec<dim> c = b + neighbour_offset(k);
+                m_block_coords[find_block(morton_encode<dim>(c))] = c;
+            }
+        m_neighbour_table.resize(m_particle_blocks.size() * neighbours);
+        for (std::size_t pb = 0; pb < m_particle_blocks.size(); ++pb) {
+            const IVec<dim>& b = m_particle_block_coords[pb];
+            for (int k = 0; k < neighbours; ++k)
+                m_neighbour_table[pb * neighbours + k] = find_block(morton_encode<dim>(b + neighbour_offset(k)));
+            m_particle_blocks[pb].block = m_neighbour_table[pb * neighbours];
+        }
+        for (auto& c : m_colours) c.clear();
+        for (std::size_t pb = 0; pb < m_particle_blocks.size(); ++pb) {
+            int colour = 0;
+            for (int a = 0; a < dim; ++a) colour |= (m_particle_block_coords[pb][a] & 1) << a;
+            m_colours[colour].push_back(std::uint32_t(pb));
+        }
+    }
+
     /// True when every particle still lies in the block rebuild() last placed it in.
     template <class Kernel>
     bool blocks_unchanged(const ParticleSet<T, dim>& p, Kernel) const {

@@ -26,6 +26,71 @@
 
 namespace matpoint {
 
+namespace p2g_detail {
+
+/// One particle's contribution, ready to scatter: its stencil, m, m v, the APIC affine matrix and
+/// -dt V0 tau [N m s] (the stress, computed once per particle and never stored).
+template <class Kernel, class T, int dim>
+struct ParticleShare {
+    const Stencil<Kernel, T, dim>& s;
+    T mp;
+    Vec<T, dim> mvp;
+    Mat<T, dim> Cp, stress;
+    T q_apic;  ///< APIC: m dx (the affine part acts on (x_i - x_p) / dx), else 0
+};
+
+/// Separable over the rows of the stencil (x fastest): with integer offsets o the node's (affine
+/// momentum, m) is A + (Q o, 0), A = (m v - Q frac, m), stepped by Q's columns, Q = (APIC m C + the
+/// MLS force term) dx. Q's columns are built as packs from scalars: an Eigen Q is written to the
+/// stack element by element and read back as a vector, which stalls on store forwarding (a
+/// quarter of this loop's time, measured).
+template <class Kernel, bool KeepOld, class T, int dim>
+[[gnu::always_inline]] inline void scatter_packed(const ParticleShare<Kernel, T, dim>& q_in, int base, T inv_dx,
+                                                  Pack4<T>* node, Pack4<T>* old) {
+    constexpr int S = Kernel::support, W = window_width<Kernel>();
+    using P4 = Pack4<T>;
+    const Stencil<Kernel, T, dim>& s = q_in.s;
+    const P4 old_value = KeepOld ? pack<T, dim>(q_in.mvp) : P4{};
+    const T q_force = T(Kernel::inertia_inverse) * inv_dx;
+    std::array<P4, dim> q;
+    P4 A = pack<T, dim>(q_in.mvp, q_in.mp);
+    for (int c = 0; c < dim; ++c) {
+        q[c] = q_in.q_apic * column_pack<T, dim>(q_in.Cp, c) + q_force * column_pack<T, dim>(q_in.stress, c);
+        A += (-s.frac[c]) * q[c];
+    }
+    auto row = [&](int l, T wr, P4 value) {
+        for (int c = 0; c < S; ++c) {
+            const T w = s.w[0][c] * wr;
+            node[l + c] += w * value;
+            if constexpr (KeepOld) old[l + c] += w * old_value;
+            value += q[0];
+        }
+    };
+    if constexpr (dim == 2) {
+        for (int j = 0; j < S; ++j) row(base + j * W, s.w[1][j], A + T(j) * q[1]);
+    } else {
+        for (int k = 0; k < S; ++k)
+            for (int j = 0; j < S; ++j) row(base + (k * W + j) * W, s.w[1][j] * s.w[2][k], A + T(j) * q[1] + T(k) * q[2]);
+    }
+}
+
+/// The per-node reference: (m v)_i += w (m v + Q (x_i - x_p) / dx) + stress g_ip / dx, m_i += w m.
+template <class Kernel, bool KeepOld, class T, int dim>
+[[gnu::always_inline]] inline void scatter_reference(const ParticleShare<Kernel, T, dim>& q_in, const SparseGrid<T, dim>& grid,
+                                                     std::size_t pb, Pack4<T>* node, Pack4<T>* old) {
+    const Stencil<Kernel, T, dim>& s = q_in.s;
+    const Pack4<T> old_value = KeepOld ? pack<T, dim>(q_in.mvp) : Pack4<T>{};
+    const Mat<T, dim> Q = q_in.q_apic * q_in.Cp;
+    const T inv_dx = grid.inv_dx();
+    grid.for_each_window_stencil_node(pb, s, [&](int l, T w, const Vec<T, dim>& offset, const IVec<dim>& o) {
+        const Vec<T, dim> dmv = w * (q_in.mvp + Q * offset) + q_in.stress * (s.gradient_weight(o) * inv_dx);
+        node[l] += pack<T, dim>(dmv, w * q_in.mp);
+        if constexpr (KeepOld) old[l] += w * old_value;
+    });
+}
+
+}  // namespace p2g_detail
+
 /// KeepOld: also scatter the force-free momentum for FLIP (a compile-time choice, so that the
 /// node loop carries no flag). Path: the packed stencil loops (B-splines), or the per-node
 /// reference. Only the particles of the materials in `mpm` are scattered.
@@ -33,17 +98,13 @@ template <class Kernel, bool KeepOld, TransferPath Path, class T, int dim>
 void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<T, dim>>& materials,
                        const MaterialMask& mpm, const StepPlan<T, dim>& plan, T dt, SparseGrid<T, dim>& grid) {
     const T dx = grid.dx();
-    const T inv_dx = grid.inv_dx();
     const bool apic = plan.transfer == Transfer::apic;
     const bool with_C = p.stores_C();
     auto& mass = grid.mass();
     auto& mv = grid.velocity();
     auto& mv_old = grid.old_velocity();
     const auto& blocks = grid.particle_blocks();
-
     constexpr int WS = window_size<Kernel, dim>();
-    constexpr int W = window_width<Kernel>();
-    constexpr int S = Kernel::support;
     // Each particle block accumulates into its dense window, which is then added to the grid:
     // the per-node work is strided arithmetic, and the grid is written once per block. A window
     // node holds (momentum, mass) as four lanes (core/pack4.h), so that one node's update is one
@@ -65,56 +126,20 @@ void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<
             for (std::uint32_t i = i0; i < i1; ++i) {
                 const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
                 const T mp = p.m[i];
-                const Vec<T, dim> mvp = mp * p.v[i];
                 // C is stored where APIC, F or a viscous stress needs it (else zero here: PIC/FLIP
                 // scatter no affine momentum, and an inviscid fluid's stress ignores it).
                 const Mat<T, dim> Cp = with_C ? p.C[i] : Mat<T, dim>::Zero();
-                // -dt V0 tau [N m s], the stress computed here, once per particle, never stored.
                 Mat<T, dim> stress;
                 if constexpr (std::decay_t<decltype(model)>::uses_F)
                     stress = (-dt_over_rho * mp) * model.kirchhoff(p.F[i], p.J[i], Cp);
                 else  // fluids: J only (F may not be stored at all)
                     stress = (-dt_over_rho * mp) * model.kirchhoff(Mat<T, dim>::Identity(), p.J[i], Cp);
-                // Affine part acting on (x_i - x_p) / dx: Q = (APIC m C + the MLS force term) dx.
-                const T q_apic = apic ? mp * dx : T(0);
-                const P4 old_value = KeepOld ? pack<T, dim>(mvp) : P4{};
-                if constexpr (Kernel::mls && Path == TransferPath::packed) {
-                    // Separable over the rows of the stencil (x fastest): with integer offsets o the
-                    // node's (affine momentum, m) is A + (Q o, 0), A = (m v - Q frac, m), stepped by
-                    // Q's columns. Q's columns are built as packs from scalars: an Eigen Q is written
-                    // to the stack element by element and read back as a vector, which stalls on
-                    // store forwarding (a quarter of this loop's time, measured).
-                    const T q_force = T(Kernel::inertia_inverse) * inv_dx;
-                    std::array<P4, dim> q;
-                    P4 A = pack<T, dim>(mvp, mp);
-                    for (int c = 0; c < dim; ++c) {
-                        q[c] = q_apic * column_pack<T, dim>(Cp, c) + q_force * column_pack<T, dim>(stress, c);
-                        A += (-s.frac[c]) * q[c];
-                    }
-                    const int base = grid.window_index(pb, s);
-                    auto row = [&](int l, T wr, P4 value) {
-                        for (int c = 0; c < S; ++c) {
-                            const T w = s.w[0][c] * wr;
-                            win.node[l + c] += w * value;
-                            if constexpr (KeepOld) win.old[l + c] += w * old_value;
-                            value += q[0];
-                        }
-                    };
-                    if constexpr (dim == 2) {
-                        for (int j = 0; j < S; ++j) row(base + j * W, s.w[1][j], A + T(j) * q[1]);
-                    } else {
-                        for (int k = 0; k < S; ++k)
-                            for (int j = 0; j < S; ++j)
-                                row(base + (k * W + j) * W, s.w[1][j] * s.w[2][k], A + T(j) * q[1] + T(k) * q[2]);
-                    }
-                } else {
-                    const Mat<T, dim> Q = q_apic * Cp;
-                    grid.for_each_window_stencil_node(pb, s, [&](int l, T w, const Vec<T, dim>& offset, const IVec<dim>& o) {
-                        const Vec<T, dim> dmv = w * (mvp + Q * offset) + stress * (s.gradient_weight(o) * inv_dx);
-                        win.node[l] += pack<T, dim>(dmv, w * mp);
-                        if constexpr (KeepOld) win.old[l] += w * old_value;
-                    });
-                }
+                const p2g_detail::ParticleShare<Kernel, T, dim> share{s, mp, mp * p.v[i], Cp, stress, apic ? mp * dx : T(0)};
+                if constexpr (Kernel::mls && Path == TransferPath::packed)
+                    p2g_detail::scatter_packed<Kernel, KeepOld>(share, grid.window_index(pb, s), grid.inv_dx(),
+                                                               win.node.data(), win.old.data());
+                else
+                    p2g_detail::scatter_reference<Kernel, KeepOld>(share, grid, pb, win.node.data(), win.old.data());
             }
         });
         grid.template for_each_window_node<Kernel>(pb, [&](int l, std::size_t n) {

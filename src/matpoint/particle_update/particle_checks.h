@@ -17,6 +17,7 @@
 
 #include "matpoint/core/format.h"
 #include "matpoint/materials/material.h"
+#include "matpoint/particles/particle_check.h"
 #include "matpoint/particles/particle_set.h"
 
 namespace matpoint {
@@ -54,14 +55,6 @@ struct RunSums {
         c.potential -= double(mgx);
         c.vmax2 = std::max(c.vmax2, vmax2);
     }
-};
-
-/// The checks of a whole pass: the first failure (message in `what`), the energy sums and max |v_p|.
-struct ParticleCheck {
-    std::int64_t failed = -1;
-    std::string what;
-    double kinetic = 0, potential = 0, collider_work = 0;
-    double max_speed = 0;
 };
 
 /// Whether J lies inside the material's bounds (and J > 0 where the model requires it).

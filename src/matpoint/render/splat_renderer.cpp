@@ -183,109 +183,116 @@ void horizontal_axes(const V3& u, V3& e1, V3& e2) {
     e2 = cross3(u, e1);
 }
 
-Image render_3d(const Splats& p, const CacheScene& scene, const RenderSettings& s) {
-    const int sup = s.supersample;
-    const int W = s.width * sup, H = s.height * sup;
+/// The camera: the one asked for, or the automatic one at azimuth/elevation about the up axis, at
+/// the closest distance at which all eight corners of the domain fit with a 4% margin (bisection).
+View scene_view(const CacheScene& scene, const RenderSettings& s, int W, int H) {
     const V3 u = scene.up;
+    if (s.camera.kind == CameraSpec::look_at) return make_view(s.camera, s.camera.eye, s.camera.target, u, W, H);
     V3 e1, e2;
     horizontal_axes(u, e1, e2);
     const V3 lo = scene.lo, hi = scene.hi;
     const V3 center = mul(add(lo, hi), 0.5);
     const double radius = 0.5 * std::sqrt(dot(sub(hi, lo), sub(hi, lo)));
-
-    View view;
-    if (s.camera.kind == CameraSpec::look_at) {
-        view = make_view(s.camera, s.camera.eye, s.camera.target, u, W, H);
-    } else {
-        const double az = s.camera.azimuth * M_PI / 180, el = s.camera.elevation * M_PI / 180;
-        const V3 dir = add(mul(add(mul(e1, std::cos(az)), mul(e2, std::sin(az))), std::cos(el)), mul(u, std::sin(el)));
-        // The closest distance at which all eight corners of the domain fit with a 4% margin.
-        auto fits = [&](double d) {
-            const View t = make_view(s.camera, add(center, mul(dir, d)), center, u, W, H);
-            for (int k = 0; k < 8; ++k) {
-                const V3 corner{k & 1 ? hi[0] : lo[0], k & 2 ? hi[1] : lo[1], k & 4 ? hi[2] : lo[2]};
-                double px, py, z;
-                if (!t.project(corner, px, py, z)) return false;
-                if (std::abs(px - t.cx) > 0.96 * t.cx || std::abs(py - t.cy) > 0.96 * t.cy) return false;
-            }
-            return true;
-        };
-        double a = 0.05 * radius, b = radius / std::sin(0.5 * s.camera.fov * M_PI / 180) * 4;
-        for (int it = 0; it < 50; ++it) {
-            const double m = 0.5 * (a + b);
-            (fits(m) ? b : a) = m;
+    const double az = s.camera.azimuth * M_PI / 180, el = s.camera.elevation * M_PI / 180;
+    const V3 dir = add(mul(add(mul(e1, std::cos(az)), mul(e2, std::sin(az))), std::cos(el)), mul(u, std::sin(el)));
+    auto fits = [&](double d) {
+        const View t = make_view(s.camera, add(center, mul(dir, d)), center, u, W, H);
+        for (int k = 0; k < 8; ++k) {
+            const V3 corner{k & 1 ? hi[0] : lo[0], k & 2 ? hi[1] : lo[1], k & 4 ? hi[2] : lo[2]};
+            double px, py, z;
+            if (!t.project(corner, px, py, z)) return false;
+            if (std::abs(px - t.cx) > 0.96 * t.cx || std::abs(py - t.cy) > 0.96 * t.cy) return false;
         }
-        view = make_view(s.camera, add(center, mul(dir, b)), center, u, W, H);
+        return true;
+    };
+    double a = 0.05 * radius, b = radius / std::sin(0.5 * s.camera.fov * M_PI / 180) * 4;
+    for (int it = 0; it < 50; ++it) {
+        const double m = 0.5 * (a + b);
+        (fits(m) ? b : a) = m;
     }
+    return make_view(s.camera, add(center, mul(dir, b)), center, u, W, H);
+}
 
-    // Light: from above, a little from the camera's left and front, so that shadows fall behind right.
-    V3 right_h = normalized(sub(view.r, mul(u, dot(view.r, u))));
-    V3 back_h = normalized(sub(mul(view.f, -1), mul(u, dot(mul(view.f, -1), u))));
-    const V3 light = normalized(add(add(u, mul(right_h, -0.35)), mul(back_h, 0.25)));
+/// The ground plane at the domain's floor: its frame (centre, horizontal axes e1, e2), a checker of
+/// a round cell size, the footprint radius, and the particles' shadow map (projected along the
+/// light onto the floor).
+struct Ground {
+    V3 center, u, e1, e2;
+    double floor_h = 0, cell = 0, foot = 0, span = 0, smap_cell = 0;
+    int smap_n = 0;
+    std::vector<std::uint8_t> shadow;
 
-    // Ground plane at the domain's floor, with a checker of a round cell size.
-    const double floor_h = dot(lo, u);
-    const double extent = std::max({std::abs(dot(sub(hi, lo), e1)), std::abs(dot(sub(hi, lo), e2)), 1e-9});
-    const double base = std::pow(10.0, std::floor(std::log10(extent / 8)));
-    const double cell = extent / 8 / base >= 5 ? 5 * base : extent / 8 / base >= 2 ? 2 * base : base;
-    const double foot = 0.5 * extent * std::sqrt(2.0);  // footprint radius about the centre
-
-    // Shadow map on the ground: particles projected along the light onto the floor.
-    double rmin = std::numeric_limits<double>::infinity();
-    for (double r : p.r) rmin = std::min(rmin, r);
-    const double span = 3 * foot;
-    const int smap_n = std::clamp(int(2 * span / std::max(rmin, 1e-12)), 64, 2048);
-    const double smap_cell = 2 * span / smap_n;
-    std::vector<std::uint8_t> shadow(std::size_t(smap_n) * std::size_t(smap_n), 0);
-    const double lu = dot(light, u);
-    for (std::size_t i = 0; i < p.x.size(); ++i) {
-        const double height = dot(p.x[i], u) - floor_h;
-        const V3 fp = sub(p.x[i], mul(light, height / lu));
-        const double a = dot(sub(fp, center), e1), b = dot(sub(fp, center), e2);
-        const double ca = (a + span) / smap_cell, cb = (b + span) / smap_cell, rc = p.r[i] / smap_cell;
-        if (!std::isfinite(ca) || !std::isfinite(cb)) continue;
-        const int ia = std::max(0, int(ca - rc)), ib = std::min(smap_n - 1, int(ca + rc));
-        const int ja = std::max(0, int(cb - rc)), jb = std::min(smap_n - 1, int(cb + rc));
-        for (int j = ja; j <= jb; ++j)
-            for (int k = ia; k <= ib; ++k) {
-                const double da = k + 0.5 - ca, db = j + 0.5 - cb;
-                if (da * da + db * db <= rc * rc + 0.5) shadow[std::size_t(j) * std::size_t(smap_n) + std::size_t(k)] = 1;
-            }
+    Ground(const Splats& p, const CacheScene& scene, const V3& light) : u(scene.up) {
+        horizontal_axes(u, e1, e2);
+        const V3 lo = scene.lo, hi = scene.hi;
+        center = mul(add(lo, hi), 0.5);
+        floor_h = dot(lo, u);
+        const double extent = std::max({std::abs(dot(sub(hi, lo), e1)), std::abs(dot(sub(hi, lo), e2)), 1e-9});
+        const double base = std::pow(10.0, std::floor(std::log10(extent / 8)));
+        cell = extent / 8 / base >= 5 ? 5 * base : extent / 8 / base >= 2 ? 2 * base : base;
+        foot = 0.5 * extent * std::sqrt(2.0);  // footprint radius about the centre
+        double rmin = std::numeric_limits<double>::infinity();
+        for (double r : p.r) rmin = std::min(rmin, r);
+        span = 3 * foot;
+        smap_n = std::clamp(int(2 * span / std::max(rmin, 1e-12)), 64, 2048);
+        smap_cell = 2 * span / smap_n;
+        shadow.assign(std::size_t(smap_n) * std::size_t(smap_n), 0);
+        const double lu = dot(light, u);
+        for (std::size_t i = 0; i < p.x.size(); ++i) {
+            const double height = dot(p.x[i], u) - floor_h;
+            const V3 fp = sub(p.x[i], mul(light, height / lu));
+            const double a = dot(sub(fp, center), e1), b = dot(sub(fp, center), e2);
+            const double ca = (a + span) / smap_cell, cb = (b + span) / smap_cell, rc = p.r[i] / smap_cell;
+            if (!std::isfinite(ca) || !std::isfinite(cb)) continue;
+            const int ia = std::max(0, int(ca - rc)), ib = std::min(smap_n - 1, int(ca + rc));
+            const int ja = std::max(0, int(cb - rc)), jb = std::min(smap_n - 1, int(cb + rc));
+            for (int j = ja; j <= jb; ++j)
+                for (int k = ia; k <= ib; ++k) {
+                    const double da = k + 0.5 - ca, db = j + 0.5 - cb;
+                    if (da * da + db * db <= rc * rc + 0.5) shadow[std::size_t(j) * std::size_t(smap_n) + std::size_t(k)] = 1;
+                }
+        }
     }
-    auto shadow_at = [&](double a, double b) {
+    /// Shadowed share of the 3x3 map cells around ground point (a, b).
+    double shadow_at(double a, double b) const {
         const int k0 = int(std::floor((a + span) / smap_cell)), j0 = int(std::floor((b + span) / smap_cell));
         int hits = 0;
         for (int j = j0 - 1; j <= j0 + 1; ++j)
             for (int k = k0 - 1; k <= k0 + 1; ++k)
-                if (j >= 0 && k >= 0 && j < smap_n && k < smap_n)
-                    hits += shadow[std::size_t(j) * std::size_t(smap_n) + std::size_t(k)];
+                if (j >= 0 && k >= 0 && j < smap_n && k < smap_n) hits += shadow[std::size_t(j) * std::size_t(smap_n) + std::size_t(k)];
         return hits / 9.0;
-    };
+    }
+};
 
-    Canvas c{W, H, std::vector<float>(3 * std::size_t(W) * std::size_t(H))};
-    std::vector<float> depth(std::size_t(W) * std::size_t(H), std::numeric_limits<float>::infinity());
-    const double eye_h = dot(view.eye, u);
-    for (int y = 0; y < H; ++y)
-        for (int x = 0; x < W; ++x) {
+/// Background and checkered ground (with the shadows), fading out past the footprint; the
+/// ground's depth goes into the depth buffer.
+void draw_ground(Canvas& c, std::vector<float>& depth, const View& view, const Ground& g, int sup, int height) {
+    const double eye_h = dot(view.eye, g.u);
+    for (int y = 0; y < c.h; ++y)
+        for (int x = 0; x < c.w; ++x) {
             const double xs = (x + 0.5 - view.cx) / view.focal, ys = (view.cy - y - 0.5) / view.focal;
             const V3 dir = normalized(add(add(mul(view.r, xs), mul(view.v, ys)), view.f));
-            V3 color = background(y / sup, s.height, 3);
-            const double du = dot(dir, u);
-            const double t = du != 0 ? (floor_h - eye_h) / du : -1;
-            if (t > 0 && std::isfinite(t) && eye_h > floor_h) {
+            V3 color = background(y / sup, height, 3);
+            const double du = dot(dir, g.u);
+            const double t = du != 0 ? (g.floor_h - eye_h) / du : -1;
+            if (t > 0 && std::isfinite(t) && eye_h > g.floor_h) {
                 const V3 hit = add(view.eye, mul(dir, t));
-                const double a = dot(sub(hit, center), e1), b = dot(sub(hit, center), e2);
-                const bool odd = (int(std::floor(a / cell)) + int(std::floor(b / cell))) & 1;
+                const double a = dot(sub(hit, g.center), g.e1), b = dot(sub(hit, g.center), g.e2);
+                const bool odd = (int(std::floor(a / g.cell)) + int(std::floor(b / g.cell))) & 1;
                 const double lum = odd ? 0.80 : 0.88;
-                const double sh = 1 - 0.5 * shadow_at(a, b);
-                const V3 g{lum * sh, lum * sh, lum * sh * 0.98};
-                const double fade = clamp01((std::sqrt(a * a + b * b) - 1.2 * foot) / (1.3 * foot));
-                color = add(mul(g, 1 - fade), mul(color, fade));
-                depth[std::size_t(y) * std::size_t(W) + std::size_t(x)] = float(t * dot(dir, view.f));
+                const double sh = 1 - 0.5 * g.shadow_at(a, b);
+                const V3 ground{lum * sh, lum * sh, lum * sh * 0.98};
+                const double fade = clamp01((std::sqrt(a * a + b * b) - 1.2 * g.foot) / (1.3 * g.foot));
+                color = add(mul(ground, 1 - fade), mul(color, fade));
+                depth[std::size_t(y) * std::size_t(c.w) + std::size_t(x)] = float(t * dot(dir, view.f));
             }
             c.set(x, y, color);
         }
+}
 
+/// Each particle a sphere splat: per-pixel depth and normal, ambient + diffuse + Blinn highlight.
+void draw_splats(Canvas& c, std::vector<float>& depth, const View& view, const Splats& p, const V3& light) {
+    const int W = c.w, H = c.h;
     const V3 to_eye = mul(view.f, -1);
     const V3 half = normalized(add(light, to_eye));
     for (std::size_t i = 0; i < p.x.size(); ++i) {
@@ -310,7 +317,10 @@ Image render_3d(const Splats& p, const CacheScene& scene, const RenderSettings& 
                 c.set(x, y, col);
             }
     }
-    // The domain's twelve edges, depth-tested (hidden behind matter), as thin dark lines.
+}
+
+/// The domain's twelve edges, depth-tested (hidden behind matter), as thin dark lines.
+void draw_edges(Canvas& c, const std::vector<float>& depth, const View& view, const V3& lo, const V3& hi, int sup) {
     const V3 edge_color{0.25, 0.27, 0.30};
     for (int e = 0; e < 12; ++e) {
         const int axis = e / 4, k = e % 4;
@@ -329,13 +339,30 @@ Image render_3d(const Splats& p, const CacheScene& scene, const RenderSettings& 
             if (!view.project(q, qx, qy, qz)) continue;
             for (int y = int(std::floor(qy - line_half)); y <= int(std::floor(qy + line_half)); ++y)
                 for (int x = int(std::floor(qx - line_half)); x <= int(std::floor(qx + line_half)); ++x) {
-                    if (x < 0 || y < 0 || x >= W || y >= H) continue;
-                    const std::size_t at = std::size_t(y) * std::size_t(W) + std::size_t(x);
+                    if (x < 0 || y < 0 || x >= c.w || y >= c.h) continue;
+                    const std::size_t at = std::size_t(y) * std::size_t(c.w) + std::size_t(x);
                     if (qz > depth[at] * (1 + 1e-4) + 1e-9) continue;
                     c.set(x, y, edge_color);
                 }
         }
     }
+}
+
+Image render_3d(const Splats& p, const CacheScene& scene, const RenderSettings& s) {
+    const int sup = s.supersample;
+    const int W = s.width * sup, H = s.height * sup;
+    const View view = scene_view(scene, s, W, H);
+    // Light: from above, a little from the camera's left and front, so that shadows fall behind right.
+    const V3 u = scene.up;
+    V3 right_h = normalized(sub(view.r, mul(u, dot(view.r, u))));
+    V3 back_h = normalized(sub(mul(view.f, -1), mul(u, dot(mul(view.f, -1), u))));
+    const V3 light = normalized(add(add(u, mul(right_h, -0.35)), mul(back_h, 0.25)));
+    const Ground ground(p, scene, light);
+    Canvas c{W, H, std::vector<float>(3 * std::size_t(W) * std::size_t(H))};
+    std::vector<float> depth(std::size_t(W) * std::size_t(H), std::numeric_limits<float>::infinity());
+    draw_ground(c, depth, view, ground, sup, s.height);
+    draw_splats(c, depth, view, p, light);
+    draw_edges(c, depth, view, scene.lo, scene.hi, sup);
     return downsample(c, sup);
 }
 

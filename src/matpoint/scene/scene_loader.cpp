@@ -260,6 +260,9 @@ void parse_solver(JsonReader& root, SceneSpec<T, dim>& spec) {
         spec.fluid = s.choice("fluid", fluid_solver_names, std::optional(FluidSolver::mpm));
         solver.advection = s.choice("advection", advection_names, std::optional(Advection::rk2));
         solver.pressure_tolerance = s.positive_or("pressure_tolerance", 1e-6);
+        solver.pressure_max_iterations = s.integer_or("pressure_max_iterations", 2000);
+        if (solver.pressure_max_iterations < 1)
+            s.fail("pressure_max_iterations", "must be at least 1, got " + std::to_string(solver.pressure_max_iterations));
         solver.volume_correction = s.positive_or("volume_correction", 0.5, true);
         solver.ghost_fluid = s.choice("free_surface", free_surface_names, std::optional(FreeSurface::ghost_fluid)) ==
                              FreeSurface::ghost_fluid;
@@ -281,6 +284,7 @@ void parse_solver(JsonReader& root, SceneSpec<T, dim>& spec) {
     solved["fluid"] = to_string(spec.fluid);
     solved["advection"] = to_string(solver.advection);
     solved["pressure_tolerance"] = solver.pressure_tolerance;
+    solved["pressure_max_iterations"] = solver.pressure_max_iterations;
     solved["volume_correction"] = solver.volume_correction;
     solved["free_surface"] = to_string(solver.ghost_fluid ? FreeSurface::ghost_fluid : FreeSurface::cell);
     solved["precision"] = std::is_same_v<T, float> ? "float" : "double";

@@ -12,7 +12,7 @@
 #include "matpoint/core/stage_times.h"
 #include "matpoint/core/types.h"
 #include "matpoint/materials/material.h"
-#include "matpoint/particle_update/particle_checks.h"
+#include "matpoint/particles/particle_check.h"
 #include "matpoint/particles/particle_set.h"
 #include "matpoint/solvers/mpm_solver.h"
 #include "matpoint/solvers/projection_solver.h"

@@ -1,0 +1,60 @@
+// The packed G2P (core/pack4.h, the default for the B-spline kernels) against the per-node
+// reference path on the same particles and grid velocities (STYLE rule 15): particle velocities and
+// C, or tr C where only that is stored, for the quadratic and cubic kernels, PIC, FLIP and APIC,
+// in 2D and 3D. Both evaluate the same sums in another order: 1e-12 of the largest value (double).
+#include <catch2/catch.hpp>
+
+#include <random>
+
+#include "../transfer_helpers.h"
+#include "matpoint/g2p/grid_to_particles.h"
+
+using namespace matpoint;
+using namespace matpoint::test;
+
+namespace {
+
+template <int dim, class Kernel>
+void compare_g2p(Transfer transfer, std::mt19937& rng) {
+    RandomScene<dim> r = random_scene<dim>(transfer, KernelType::quadratic, rng);
+    SparseGrid<double, dim> grid(r.plan.domain.min, 0.02);
+    grid.rebuild(r.particles, Kernel{}, r.plan.keep_old_velocity);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    for (auto& v : grid.velocity()) v = Vec<double, dim>::NullaryExpr([&] { return u(rng); });
+    for (auto& v : grid.old_velocity()) v = Vec<double, dim>::NullaryExpr([&] { return u(rng); });
+    ParticleSet<double, dim> a = r.particles, b = r.particles;
+    grid_to_particles<Kernel, TransferPath::packed>(grid, MaterialMask{}, r.plan, a);
+    grid_to_particles<Kernel, TransferPath::reference>(grid, MaterialMask{}, r.plan, b);
+    INFO("dim " << dim << " kernel " << Kernel::name << " transfer " << to_string(transfer));
+    double dv = 0, dC = 0, v_max = 0, C_max = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        dv = std::max(dv, (a.v[i] - b.v[i]).cwiseAbs().maxCoeff());
+        dC = std::max(dC, (a.C[i] - b.C[i]).cwiseAbs().maxCoeff());
+        v_max = std::max(v_max, b.v[i].cwiseAbs().maxCoeff());
+        C_max = std::max(C_max, b.C[i].cwiseAbs().maxCoeff());
+    }
+    CHECK(v_max > 0);
+    CHECK(C_max > 0);
+    CHECK(dv <= 1e-12 * v_max);
+    CHECK(dC <= 1e-12 * C_max);
+    // Where only tr C is stored, both write the same divergence.
+    a = r.particles, b = r.particles;
+    a.drop_C(), b.drop_C();
+    grid_to_particles<Kernel, TransferPath::packed>(grid, MaterialMask{}, r.plan, a);
+    grid_to_particles<Kernel, TransferPath::reference>(grid, MaterialMask{}, r.plan, b);
+    double ddiv = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) ddiv = std::max(ddiv, std::abs(a.div_v[i] - b.div_v[i]));
+    CHECK(ddiv <= 1e-12 * C_max);
+}
+
+}  // namespace
+
+TEST_CASE("g2p: the packed B-spline gather equals the per-node reference to round-off", "[g2p][2d][3d]") {
+    std::mt19937 rng(8);
+    for (Transfer t : {Transfer::pic, Transfer::flip, Transfer::apic}) {
+        compare_g2p<2, QuadraticKernel>(t, rng);
+        compare_g2p<2, CubicKernel>(t, rng);
+        compare_g2p<3, QuadraticKernel>(t, rng);
+        compare_g2p<3, CubicKernel>(t, rng);
+    }
+}
