@@ -20,6 +20,7 @@
 
 #include "matpoint/core/errors.h"
 #include "matpoint/core/format.h"
+#include "matpoint/core/settings.h"
 #include "run_command.h"
 
 namespace matpoint::app {
@@ -63,11 +64,13 @@ std::string settings_of(const std::string& method) {
     std::string fluid, transfer = method;
     const std::size_t colon = method.find(':');
     if (colon != std::string::npos) fluid = method.substr(0, colon), transfer = method.substr(colon + 1);
+    // The study's labels: a transfer's name, FLIP with its ratio appended ("flip0.95").
+    const std::string flip = to_string(Transfer::flip);
     std::string out;
-    if (transfer == "pic") out = "--set /solver/transfer=pic";
-    else if (transfer == "apic") out = "--set /solver/transfer=apic";
-    else if (transfer.rfind("flip", 0) == 0)
-        out = "--set /solver/transfer=flip --set /solver/flip_ratio=" + transfer.substr(4);
+    if (transfer.rfind(flip, 0) == 0 && transfer.size() > flip.size())
+        out = "--set /solver/transfer=" + flip + " --set /solver/flip_ratio=" + transfer.substr(flip.size());
+    else if (value_of(transfer_names, transfer))
+        out = "--set /solver/transfer=" + transfer;
     if (fluid == "projection") out += " (material model incompressible_fluid)";
     else if (fluid.rfind("wc_K", 0) == 0) {
         const std::string k = fluid.substr(4);  // 2e6

@@ -110,9 +110,10 @@ struct Domain {
     T friction = T(0);
 };
 
-/// The transfer in words: "PIC", "APIC", "FLIP 0.95".
+/// The transfer in words: its name in capitals, FLIP with its ratio ("PIC", "APIC", "FLIP 0.95").
 inline std::string transfer_label(Transfer t, double flip_ratio) {
-    std::string s = t == Transfer::pic ? "PIC" : t == Transfer::apic ? "APIC" : "FLIP";
+    std::string s = to_string(t);
+    for (char& c : s) c = char(c - 'a' + 'A');
     if (t == Transfer::flip) s += " " + format_number(flip_ratio);
     return s;
 }

@@ -28,34 +28,26 @@ namespace matpoint {
 
 namespace p2g_detail {
 
-/// One particle's contribution, ready to scatter: its stencil, m, m v, the APIC affine matrix and
-/// -dt V0 tau [N m s] (the stress, computed once per particle and never stored).
-template <class Kernel, class T, int dim>
-struct ParticleShare {
-    const Stencil<Kernel, T, dim>& s;
-    T mp;
-    Vec<T, dim> mvp;
-    Mat<T, dim> Cp, stress;
-    T q_apic;  ///< APIC: m dx (the affine part acts on (x_i - x_p) / dx), else 0
-};
-
 /// Separable over the rows of the stencil (x fastest): with integer offsets o the node's (affine
 /// momentum, m) is A + (Q o, 0), A = (m v - Q frac, m), stepped by Q's columns, Q = (APIC m C + the
 /// MLS force term) dx. Q's columns are built as packs from scalars: an Eigen Q is written to the
 /// stack element by element and read back as a vector, which stalls on store forwarding (a
-/// quarter of this loop's time, measured).
+/// quarter of this loop's time, measured). One particle: its stencil s, m, m v, the APIC affine
+/// matrix Cp with q_apic = m dx (0 without APIC: the affine part acts on (x_i - x_p) / dx), and
+/// stress = -dt V0 tau [N m s], computed once per particle and never stored. (Plain arguments:
+/// gathered into a struct of references, the matrices went through memory, 6-10% of the 3D P2G.)
 template <class Kernel, bool KeepOld, class T, int dim>
-[[gnu::always_inline]] inline void scatter_packed(const ParticleShare<Kernel, T, dim>& q_in, int base, T inv_dx,
-                                                  Pack4<T>* node, Pack4<T>* old) {
+[[gnu::always_inline]] inline void scatter_packed(const Stencil<Kernel, T, dim>& s, T mp, const Vec<T, dim>& mvp,
+                                                  const Mat<T, dim>& Cp, const Mat<T, dim>& stress, T q_apic, int base,
+                                                  T inv_dx, Pack4<T>* node, Pack4<T>* old) {
     constexpr int S = Kernel::support, W = window_width<Kernel>();
     using P4 = Pack4<T>;
-    const Stencil<Kernel, T, dim>& s = q_in.s;
-    const P4 old_value = KeepOld ? pack<T, dim>(q_in.mvp) : P4{};
+    const P4 old_value = KeepOld ? pack<T, dim>(mvp) : P4{};
     const T q_force = T(Kernel::inertia_inverse) * inv_dx;
     std::array<P4, dim> q;
-    P4 A = pack<T, dim>(q_in.mvp, q_in.mp);
+    P4 A = pack<T, dim>(mvp, mp);
     for (int c = 0; c < dim; ++c) {
-        q[c] = q_in.q_apic * column_pack<T, dim>(q_in.Cp, c) + q_force * column_pack<T, dim>(q_in.stress, c);
+        q[c] = q_apic * column_pack<T, dim>(Cp, c) + q_force * column_pack<T, dim>(stress, c);
         A += (-s.frac[c]) * q[c];
     }
     auto row = [&](int l, T wr, P4 value) {
@@ -74,17 +66,19 @@ template <class Kernel, bool KeepOld, class T, int dim>
     }
 }
 
-/// The per-node reference: (m v)_i += w (m v + Q (x_i - x_p) / dx) + stress g_ip / dx, m_i += w m.
+/// The per-node reference: (m v)_i += w (m v + Q (x_i - x_p) / dx) + stress g_ip / dx, m_i += w m,
+/// Q = q_apic Cp (the arguments as for scatter_packed).
 template <class Kernel, bool KeepOld, class T, int dim>
-[[gnu::always_inline]] inline void scatter_reference(const ParticleShare<Kernel, T, dim>& q_in, const SparseGrid<T, dim>& grid,
-                                                     std::size_t pb, Pack4<T>* node, Pack4<T>* old) {
-    const Stencil<Kernel, T, dim>& s = q_in.s;
-    const Pack4<T> old_value = KeepOld ? pack<T, dim>(q_in.mvp) : Pack4<T>{};
-    const Mat<T, dim> Q = q_in.q_apic * q_in.Cp;
+[[gnu::always_inline]] inline void scatter_reference(const Stencil<Kernel, T, dim>& s, T mp, const Vec<T, dim>& mvp,
+                                                     const Mat<T, dim>& Cp, const Mat<T, dim>& stress, T q_apic,
+                                                     const SparseGrid<T, dim>& grid, std::size_t pb, Pack4<T>* node,
+                                                     Pack4<T>* old) {
+    const Pack4<T> old_value = KeepOld ? pack<T, dim>(mvp) : Pack4<T>{};
+    const Mat<T, dim> Q = q_apic * Cp;
     const T inv_dx = grid.inv_dx();
     grid.for_each_window_stencil_node(pb, s, [&](int l, T w, const Vec<T, dim>& offset, const IVec<dim>& o) {
-        const Vec<T, dim> dmv = w * (q_in.mvp + Q * offset) + q_in.stress * (s.gradient_weight(o) * inv_dx);
-        node[l] += pack<T, dim>(dmv, w * q_in.mp);
+        const Vec<T, dim> dmv = w * (mvp + Q * offset) + stress * (s.gradient_weight(o) * inv_dx);
+        node[l] += pack<T, dim>(dmv, w * mp);
         if constexpr (KeepOld) old[l] += w * old_value;
     });
 }
@@ -98,6 +92,7 @@ template <class Kernel, bool KeepOld, TransferPath Path, class T, int dim>
 void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<T, dim>>& materials,
                        const MaterialMask& mpm, const StepPlan<T, dim>& plan, T dt, SparseGrid<T, dim>& grid) {
     const T dx = grid.dx();
+    const T inv_dx = grid.inv_dx();
     const bool apic = plan.transfer == Transfer::apic;
     const bool with_C = p.stores_C();
     auto& mass = grid.mass();
@@ -134,12 +129,14 @@ void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<
                     stress = (-dt_over_rho * mp) * model.kirchhoff(p.F[i], p.J[i], Cp);
                 else  // fluids: J only (F may not be stored at all)
                     stress = (-dt_over_rho * mp) * model.kirchhoff(Mat<T, dim>::Identity(), p.J[i], Cp);
-                const p2g_detail::ParticleShare<Kernel, T, dim> share{s, mp, mp * p.v[i], Cp, stress, apic ? mp * dx : T(0)};
+                const Vec<T, dim> mvp = mp * p.v[i];
+                const T q_apic = apic ? mp * dx : T(0);
                 if constexpr (Kernel::mls && Path == TransferPath::packed)
-                    p2g_detail::scatter_packed<Kernel, KeepOld>(share, grid.window_index(pb, s), grid.inv_dx(),
-                                                               win.node.data(), win.old.data());
+                    p2g_detail::scatter_packed<Kernel, KeepOld>(s, mp, mvp, Cp, stress, q_apic, grid.window_index(pb, s),
+                                                               inv_dx, win.node.data(), win.old.data());
                 else
-                    p2g_detail::scatter_reference<Kernel, KeepOld>(share, grid, pb, win.node.data(), win.old.data());
+                    p2g_detail::scatter_reference<Kernel, KeepOld>(s, mp, mvp, Cp, stress, q_apic, grid, pb, win.node.data(),
+                                                                   win.old.data());
             }
         });
         grid.template for_each_window_node<Kernel>(pb, [&](int l, std::size_t n) {
