@@ -22,6 +22,7 @@ add_executable(matpoint_tests
   geometry/test_mesh.cpp
   colliders/test_collider.cpp
   io/test_particle_cache.cpp
+  io/test_stats_writer.cpp
   render/test_splat_renderer.cpp
   export/test_exports.cpp
   app/test_run_command.cpp

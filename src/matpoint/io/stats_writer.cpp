@@ -36,11 +36,15 @@ StatsWriter::StatsWriter(const std::string& path, int dim, int keep) : m_path(pa
     const auto c = columns(dim);
     std::string expected;
     for (std::size_t i = 0; i < c.size(); ++i) expected += (i ? "," : "") + c[i];
-    if (header != expected) throw IoError(path + ": unexpected header (not a " + std::to_string(dim) + "D matpoint stats.csv)");
+    // A run started before solves_at_limit existed: its rows get an empty field (not counted then).
+    const bool without_last = header + "," + c.back() == expected;
+    if (header != expected && !without_last)
+        throw IoError(path + ": unexpected header (not a " + std::to_string(dim) + "D matpoint stats.csv)");
+    header = expected;
     int rows = 0;
     while (rows < keep && std::getline(in, line)) {
         if (line.rfind(std::to_string(rows) + ",", 0) != 0) break;
-        kept += line + "\n";
+        kept += line + (without_last ? ",\n" : "\n");
         ++rows;
     }
     if (rows < keep) throw IoError(path + ": holds " + std::to_string(rows) + " frame rows, expected " + std::to_string(keep));
