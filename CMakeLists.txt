@@ -145,8 +145,10 @@ target_link_libraries(matpoint_scene
 # ---- the command line ----------------------------------------------------------------------------
 add_library(matpoint_app STATIC
   src/app/advise.cpp
+  src/app/command_line.cpp
   src/app/output_commands.cpp
-  src/app/run_command.cpp)
+  src/app/run_command.cpp
+  src/app/scene_commands.cpp)
 target_link_libraries(matpoint_app
   PUBLIC matpoint::scene matpoint::io matpoint::render matpoint::export
   PRIVATE matpoint::warnings)

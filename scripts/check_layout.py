@@ -6,7 +6,7 @@
   - a stage folder (p2g/, grid_update/, g2p/, particle_update/) includes no other stage, no solvers/
     and nothing above;
   - only solvers/ includes the stages (step/ and everything above reach them through solvers/);
-  - no function in src/ is longer than 80 lines (ALLOWED lists the exceptions, with the reason).
+  - no function in src/ is longer than 80 lines.
 Prints one line per violation and exits 1 if there is any (a CTest test runs it)."""
 import os
 import re
@@ -18,8 +18,6 @@ STAGES = {"p2g", "grid_update", "g2p", "particle_update"}
 BOTTOM = {"grid", "particles", "materials", "kernels", "colliders", "geometry"}
 ABOVE = {"solvers", "step", "io", "scene", "render", "export"}
 MAX_LINES = 80
-# function name -> why it may be longer
-ALLOWED = {}
 
 INCLUDE = re.compile(r'^\s*#include\s+"matpoint/([a-z_0-9]+)/')
 
@@ -91,8 +89,7 @@ def check_functions(path, lines, problems):
                     kind, name, first = stack.pop()
                     if kind == "function":
                         length = n - first + 1
-                        short = name.split("::")[-1]
-                        if length > MAX_LINES and short not in ALLOWED:
+                        if length > MAX_LINES:
                             problems.append(f"{os.path.relpath(path, ROOT)}:{first}: {name} is {length} lines (at most {MAX_LINES})")
                 header, header_line = "", None
             elif ch == ";":

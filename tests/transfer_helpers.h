@@ -18,12 +18,12 @@ struct RandomScene {
 };
 
 /// Two materials (neo-Hookean and a viscous volumetric fluid) interleaved at random over a blob.
+/// (The plan's kernel is not read: the tests name the kernel as a template argument.)
 template <int dim>
-RandomScene<dim> random_scene(Transfer transfer, KernelType kernel, std::mt19937& rng) {
+RandomScene<dim> random_scene(Transfer transfer, std::mt19937& rng) {
     RandomScene<dim> r;
     SolverSettings s;
     s.transfer = transfer;
-    s.kernel = kernel;
     Domain<double, dim> d;
     r.plan = StepPlan<double, dim>(d, Vec<double, dim>::Zero(), s);
     r.materials.push_back(test::material_from<dim>(

@@ -1,5 +1,7 @@
 #pragma once
-/// The `matpoint` subcommands. Each returns the process exit code:
+/// The `matpoint` subcommands (command_line.cpp: options and dispatch; run_command.cpp: run and
+/// resume; scene_commands.cpp: validate, bench, info, materials, mesh; output_commands.cpp: render
+/// and export; advise.cpp). Each returns the process exit code:
 /// 0 done, 2 bad input, 3 the simulation failed, 4 output could not be written.
 #include <memory>
 #include <string>

@@ -16,7 +16,7 @@ namespace {
 
 template <int dim, class Kernel>
 void compare_g2p(Transfer transfer, std::mt19937& rng) {
-    RandomScene<dim> r = random_scene<dim>(transfer, KernelType::quadratic, rng);
+    RandomScene<dim> r = random_scene<dim>(transfer, rng);
     SparseGrid<double, dim> grid(r.plan.domain.min, 0.02);
     grid.rebuild(r.particles, Kernel{}, r.plan.keep_old_velocity);
     std::uniform_real_distribution<double> u(-1.0, 1.0);

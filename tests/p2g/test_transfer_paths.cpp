@@ -18,7 +18,7 @@ namespace {
 
 template <int dim, class Kernel>
 void compare_p2g(Transfer transfer, std::mt19937& rng) {
-    RandomScene<dim> r = random_scene<dim>(transfer, KernelType::quadratic, rng);
+    RandomScene<dim> r = random_scene<dim>(transfer, rng);
     SparseGrid<double, dim> packed(r.plan.domain.min, 0.02), reference(r.plan.domain.min, 0.02);
     packed.rebuild(r.particles, Kernel{}, r.plan.keep_old_velocity);  // sorts the particles once
     reference.rebuild(r.particles, Kernel{}, r.plan.keep_old_velocity);

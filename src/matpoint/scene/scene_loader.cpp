@@ -205,8 +205,7 @@ struct ColliderSpec {
 /// A scene read from JSON, before anything is sampled.
 template <class T, int dim>
 struct SceneSpec {
-    std::string file;
-    SceneInfo info;
+    SceneInfo info;  ///< info.file: the scene file, for every message
     Domain<double, dim> domain;
     double dx = 0;
     Vec<double, dim> gravity = Vec<double, dim>::Zero();
@@ -308,8 +307,8 @@ int parse_material(JsonReader& b, const std::string& body_name, std::size_t bi, 
         if (mname.empty() || mname.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-") !=
                                  std::string::npos)
             b.fail("material", "invalid material name \"" + mname + "\"");
-        const std::string path = find_material_file(spec.file, mname);
-        if (path.empty()) b.fail("material", "unknown material \"" + mname + "\" (known: " + known_materials(spec.file) + ")");
+        const std::string path = find_material_file(spec.info.file, mname);
+        if (path.empty()) b.fail("material", "unknown material \"" + mname + "\" (known: " + known_materials(spec.info.file) + ")");
         material_json = read_json_file(path);
         if (const auto it = index.find(mname); it != index.end()) {
             mat = it->second;
@@ -321,7 +320,7 @@ int parse_material(JsonReader& b, const std::string& body_name, std::size_t bi, 
         material_json = mj;
         std::string mname = mj.contains("name") && mj["name"].is_string() ? mj["name"].get<std::string>() : body_name;
         while (index.count(mname)) mname += "_";
-        JsonReader mr(mj, spec.file, b.pointer_of("material"));
+        JsonReader mr(mj, spec.info.file, b.pointer_of("material"));
         mat = add(mr, mname);
     } else {
         b.fail("material", "expected a material name or an object, got " + mj.dump());
@@ -339,8 +338,8 @@ BodySpec<dim> parse_body(JsonReader& b, std::size_t bi, std::map<std::string, in
     if (!names.insert(body.name).second) b.fail("name", "duplicate body name \"" + body.name + "\"");
     body.material = parse_material(b, body.name, bi, material_index, spec);
     json& resolved = spec.resolved["bodies"][bi];
-    body.shape = read_shape<dim>(b.object("shape"), spec.file);
-    absolute_mesh_path(resolved["shape"], spec.file);
+    body.shape = read_shape<dim>(b.object("shape"), spec.info.file);
+    absolute_mesh_path(resolved["shape"], spec.info.file);
     body.particles_per_cell = b.positive_or("particles_per_cell", double(1 << dim));
     if (body.particles_per_cell < 1 || body.particles_per_cell > 64)
         b.fail("particles_per_cell", "must lie in [1, 64], got " + format_number(body.particles_per_cell));
@@ -379,8 +378,8 @@ void parse_colliders(JsonReader& root, SceneSpec<T, dim>& spec) {
         JsonReader& c = colliders[ci];
         ColliderSpec<dim> collider;
         c.string_or("name", "collider" + std::to_string(ci));
-        collider.shape = read_shape<dim>(c.object("shape"), spec.file);
-        absolute_mesh_path(spec.resolved["colliders"][ci]["shape"], spec.file);
+        collider.shape = read_shape<dim>(c.object("shape"), spec.info.file);
+        absolute_mesh_path(spec.resolved["colliders"][ci]["shape"], spec.info.file);
         collider.mode = c.choice("mode", boundary_names, std::optional(BoundaryMode::slip));
         collider.friction = c.positive_or("friction", 0.0, true);
         collider.velocity = read_vec_or<dim>(c, "velocity", Vec<double, dim>::Zero());
@@ -400,7 +399,7 @@ void parse_colliders(JsonReader& root, SceneSpec<T, dim>& spec) {
 /// limit (checked body by body, before anything is sampled), the CFL number with MPM bodies.
 template <class T, int dim>
 void validate(const SceneSpec<T, dim>& spec) {
-    const std::string& file = spec.file;
+    const std::string& file = spec.info.file;
     double expected_particles = 0;
     for (const BodySpec<dim>& body : spec.bodies) {
         if ((body.shape.bounds_min().array() < spec.domain.min.array()).any() ||
@@ -436,7 +435,6 @@ void validate(const SceneSpec<T, dim>& spec) {
 template <class T, int dim>
 SceneSpec<T, dim> parse(json scene, const std::string& file) {
     SceneSpec<T, dim> spec;
-    spec.file = file;
     spec.info.file = file;
     spec.info.dim = dim;
     JsonReader root(scene, file);
@@ -464,7 +462,7 @@ SceneSpec<T, dim> parse(json scene, const std::string& file) {
 /// volume), velocities v + omega x (x - centre), J from the hydrostatic start where asked.
 template <class T, int dim>
 void add_particles(const SceneSpec<T, dim>& spec, const BodySpec<dim>& body, Simulation<T, dim>& sim) {
-    const std::string& file = spec.file;
+    const std::string& file = spec.info.file;
     const std::vector<Vec<double, dim>> xs =
         sample_shape(body.shape, spec.dx, body.particles_per_cell, body.sampling, std::uint64_t(body.seed));
     if (xs.empty())

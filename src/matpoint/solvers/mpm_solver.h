@@ -85,7 +85,6 @@ public:
 
     const SparseGrid<T, dim>& grid() const { return m_grid; }
     const MaterialMask& materials_owned() const { return m_mpm; }
-    const StepPlan<T, dim>& plan() const { return m_plan; }
 
     /// The stages in words, e.g. "MPM (quadratic, APIC): sort by block, P2G with stress, grid update
     /// (gravity, slip walls), G2P, particle update (F, J)". walls: the walls and colliders in words.

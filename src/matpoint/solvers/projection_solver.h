@@ -107,10 +107,17 @@ public:
 
     const MacGrid<T, dim>& mac() const { return m_mac; }
     const MaterialMask& materials_owned() const { return m_fluid; }
-    T density() const { return m_density; }
     const ProjectionStats& last() const { return m_last; }
     /// The worst step since the last call (then reset).
     ProjectionStats take_stats() { return std::exchange(m_worst, ProjectionStats{}); }
+
+    /// The MAC cells the next step activates around the fluid's particles (validate sizes the grid
+    /// with them before any step).
+    MacGrid<T, dim> cells_around(const ParticleSet<T, dim>& p) const {
+        MacGrid<T, dim> mac(m_plan.domain.min, m_plan.domain.max, m_mac.dx());
+        dispatch_kernel(m_plan.kernel, [&](auto kernel) { mac.rebuild(fluid_positions(p), decltype(kernel)::support); });
+        return mac;
+    }
 
     /// Fluid volume [m^dim] of the particles now: per cell the liquid share from its density
     /// (grid_update/mac_update.h), on a MAC grid of its own (also before the first step).

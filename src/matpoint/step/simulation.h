@@ -114,7 +114,6 @@ public:
     /// starts the energy budget. Throws SimulationError for a scene the solvers cannot run.
     /// Stepping, state() and the grids need it; materials, bodies and particles are fixed from then on.
     void start();
-    bool started() const { return m_started; }
 
     // ---- stepping -----------------------------------------------------------------------------
     /// dt = min(cfl dx / max|v_p|, each material's stable dt, dt_max) or the fixed `solver.dt`,
@@ -162,10 +161,9 @@ public:
     const ProjectionSolver<T, dim>* projection_solver() const { return m_projection.get(); }
     /// The MPM grid (the scene has MPM bodies).
     const SparseGrid<T, dim>& grid() const;
-    /// (1) P2G of the MPM bodies on a grid rebuilt around them, and (3) G2P from it, on their own
-    /// (validate sizes the grid with one P2G; tests).
+    /// (1) P2G of the MPM bodies on a grid rebuilt around them, on its own (validate sizes the
+    /// grid with one P2G; tests).
     void transfer_to_grid(T dt);
-    void transfer_to_particles();
     /// Whether a projection fluid is stepped (every body, or beside MPM bodies).
     bool projection() const { return m_projection != nullptr; }
     /// The MAC grid of the last step (the scene has a projection fluid).
@@ -197,6 +195,8 @@ private:
     /// Storage index of the particle with the largest |v| (a NaN counts as largest).
     std::int64_t fastest_particle() const;
     void start_energy_budget();
+    /// start() has run: it builds at least one solver.
+    bool started() const { return m_mpm || m_projection; }
     void require_started(const char* what) const;
 
     T m_dx;
@@ -210,7 +210,7 @@ private:
     std::unique_ptr<MpmSolver<T, dim>> m_mpm;
     std::unique_ptr<ProjectionSolver<T, dim>> m_projection;
     StageTimes m_times;
-    bool m_started = false, m_stores_F = true, m_stores_C = true, m_strict_solves = false;
+    bool m_stores_F = true, m_stores_C = true, m_strict_solves = false;
     T m_time = T(0);
     long m_step = 0;
     T m_max_speed = T(0);

@@ -36,14 +36,13 @@ int Simulation<T, dim>::add_body(const std::string& name, int material) {
 
 template <class T, int dim>
 void Simulation<T, dim>::require_started(const char* what) const {
-    if (!m_started) throw std::logic_error(std::string("Simulation::") + what + " before start()");
+    if (!started()) throw std::logic_error(std::string("Simulation::") + what + " before start()");
 }
 
 template <class T, int dim>
 void Simulation<T, dim>::start() {
-    if (m_started) throw std::logic_error("Simulation::start() called twice");
+    if (started()) throw std::logic_error("Simulation::start() called twice");
     build_solvers();
-    m_started = true;
     m_stores_F = m_mpm && MpmSolver<T, dim>::needs_F(m_materials);
     m_stores_C = (m_mpm && MpmSolver<T, dim>::needs_C(m_plan, m_materials)) ||
                  (m_projection && ProjectionSolver<T, dim>::needs_C(m_plan));
@@ -289,13 +288,6 @@ void Simulation<T, dim>::transfer_to_grid(T dt) {
     grid();  // started, with MPM bodies
     StepContext<T, dim> c = context();
     m_mpm->transfer_to_grid(c, dt);
-}
-
-template <class T, int dim>
-void Simulation<T, dim>::transfer_to_particles() {
-    grid();
-    StepContext<T, dim> c = context();
-    m_mpm->transfer_to_particles(c);
 }
 
 template <class T, int dim>
