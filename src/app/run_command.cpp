@@ -190,7 +190,7 @@ void print_run_summary(const Simulation<T, dim>& sim, int frames, const fs::path
                 frames + 1, sim.particles().size(), out.string().c_str(), total_steps, total_wall, rate);
     std::string active = std::to_string(sim.active_blocks()) + " grid blocks";
     if (sim.sequence() == StepSequence::projection) active = std::to_string(sim.active_cells()) + " MAC cells";
-    else if (sim.sequence() == StepSequence::mpm_then_projection) active += ", " + std::to_string(sim.active_cells()) + " MAC cells";
+    else if (sim.sequence() == StepSequence::mpm_then_projection || sim.sequence() == StepSequence::coupled) active += ", " + std::to_string(sim.active_cells()) + " MAC cells";
     std::printf("  stages: %s\n  active at the end: %s\n", sim.stages().c_str(), active.c_str());
 }
 

@@ -204,6 +204,7 @@ TEST_CASE("projection: an MPM block sinking into projection water raises its lev
     // becomes (0.4 * 0.1 + 0.1 * 0.1) / 0.4 = 0.125 m.
     SolverSettings s;
     s.dt_max = 2e-3;
+    s.coupling = Coupling::one_way;
     Domain<double, 2> d;
     d.max = Vec<double, 2>(0.4, 0.3);
     d.boundary = BoundaryMode::sticky;  // the elastic block stops on the floor instead of bouncing

@@ -468,7 +468,7 @@ TEST_CASE("start(): the solvers are chosen once from the bodies; nothing steps b
 
     Simulation<double, 2> mixed = make(R"({"model": "incompressible_fluid", "density": 1000})");
     mixed.start();
-    CHECK(mixed.sequence() == StepSequence::mpm_then_projection);
+    CHECK(mixed.sequence() == StepSequence::coupled);  // two-way by default
     REQUIRE(mixed.mpm() != nullptr);
     REQUIRE(mixed.projection_solver() != nullptr);
     // Each solver owns its bodies' particles: the jelly (material 0) MPM, the water (1) the projection.
@@ -476,7 +476,8 @@ TEST_CASE("start(): the solvers are chosen once from the bodies; nothing steps b
     CHECK(!mixed.mpm()->materials_owned().contains(1));
     CHECK(mixed.projection_solver()->materials_owned().contains(1));
     CHECK(!mixed.projection_solver()->materials_owned().contains(0));
-    CHECK(mixed.stages().find("; then projection (quadratic, APIC)") != std::string::npos);
+    CHECK(mixed.stages().find("in the pressure solve of projection (quadratic, APIC)") != std::string::npos);
+    CHECK(mixed.energy_budget().active);  // the coupled solve keeps the bound
     mixed.advance_to(0.01);
     CHECK(mixed.active_blocks() > 0);
     CHECK(mixed.active_cells() > 0);

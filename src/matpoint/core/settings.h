@@ -39,6 +39,10 @@ enum class FreeSurface { ghost_fluid, cell };
 /// Which solver runs a `volumetric_fluid` material: MPM, or the projection as an incompressible fluid.
 enum class FluidSolver { mpm, projection };
 
+/// How projection fluids and MPM bodies act on each other in one scene: both ways in one pressure
+/// solve, or the bodies as moving walls the liquid does not push (the earlier behaviour).
+enum class Coupling { two_way, one_way };
+
 /// One name table per choice: (value, JSON name), in the order error messages list them.
 template <class E, std::size_t N>
 using NameTable = std::array<std::pair<E, const char*>, N>;
@@ -51,6 +55,7 @@ inline constexpr NameTable<BoundaryMode, 3> boundary_names{
 inline constexpr NameTable<Advection, 3> advection_names{{{Advection::euler, "euler"}, {Advection::rk2, "rk2"}, {Advection::rk4, "rk4"}}};
 inline constexpr NameTable<FreeSurface, 2> free_surface_names{{{FreeSurface::ghost_fluid, "ghost_fluid"}, {FreeSurface::cell, "cell"}}};
 inline constexpr NameTable<FluidSolver, 2> fluid_solver_names{{{FluidSolver::mpm, "mpm"}, {FluidSolver::projection, "projection"}}};
+inline constexpr NameTable<Coupling, 2> coupling_names{{{Coupling::two_way, "two_way"}, {Coupling::one_way, "one_way"}}};
 
 /// The JSON name of a value.
 template <class E, std::size_t N>
@@ -82,6 +87,7 @@ inline const char* to_string(BoundaryMode b) { return name_of(boundary_names, b)
 inline const char* to_string(Advection a) { return name_of(advection_names, a); }
 inline const char* to_string(FreeSurface f) { return name_of(free_surface_names, f); }
 inline const char* to_string(FluidSolver f) { return name_of(fluid_solver_names, f); }
+inline const char* to_string(Coupling c) { return name_of(coupling_names, c); }
 
 /// The scene's `solver` object.
 struct SolverSettings {
@@ -100,6 +106,7 @@ struct SolverSettings {
     double volume_correction = 0.5;
     /// Free surface p = 0 at the sub-cell surface position (ghost fluid), or at the air cell centre.
     bool ghost_fluid = true;
+    Coupling coupling = Coupling::two_way;  ///< projection fluids with MPM bodies
 };
 
 template <class T, int dim>

@@ -183,19 +183,24 @@ public:
         }
     }
 
-    /// Velocity of global node g (zero where the node is not active).
-    Vec<T, dim> node_velocity(const IVec<dim>& g) const {
+    /// Storage index of global node g, or -1 where its block is not active.
+    std::int64_t node_index(const IVec<dim>& g) const {
         IVec<dim> b;
         int local = 0;
         for (int a = dim - 1; a >= 0; --a) {
-            if (g[a] < 0) return Vec<T, dim>::Zero();
+            if (g[a] < 0) return -1;
             b[a] = g[a] >> block_shift;
             local = local * block_width + (g[a] & (block_width - 1));
         }
         const std::uint64_t key = morton_encode<dim>(b);
         const std::int32_t k = find_block(key);
-        if (std::size_t(k) >= m_keys.size() || m_keys[std::size_t(k)] != key) return Vec<T, dim>::Zero();
-        return m_velocity[std::size_t(k) * nodes_per_block + std::size_t(local)];
+        if (std::size_t(k) >= m_keys.size() || m_keys[std::size_t(k)] != key) return -1;
+        return std::int64_t(k) * nodes_per_block + local;
+    }
+    /// Velocity of global node g (zero where the node is not active).
+    Vec<T, dim> node_velocity(const IVec<dim>& g) const {
+        const std::int64_t i = node_index(g);
+        return i < 0 ? Vec<T, dim>::Zero() : m_velocity[std::size_t(i)];
     }
 
     /// Global node coordinates of storage index i.

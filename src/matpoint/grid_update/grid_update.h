@@ -39,13 +39,31 @@ void apply_grid_forces(SparseGrid<T, dim>& grid, const StepPlan<T, dim>& plan, T
 /// many codes) measurably slows a dam-break front running along the floor: on
 /// scenes/dam_break_2d.json the front at t = 0.3 s is at 0.801 m with one layer, 0.782 m with three.
 template <class T, int dim>
+struct WallNodes {
+    IVec<dim> lo, hi;  ///< wall node indices: g[a] <= lo[a] or g[a] >= hi[a]
+    bool contains(const IVec<dim>& g) const {
+        for (int a = 0; a < dim; ++a)
+            if (g[a] <= lo[a] || g[a] >= hi[a]) return true;
+        return false;
+    }
+};
+
+template <class T, int dim>
+WallNodes<T, dim> wall_nodes(const SparseGrid<T, dim>& grid, const Domain<T, dim>& d) {
+    WallNodes<T, dim> w;
+    for (int a = 0; a < dim; ++a) {
+        w.lo[a] = int(std::floor((d.min[a] - grid.origin()[a]) * grid.inv_dx() + T(1e-6)));
+        w.hi[a] = int(std::ceil((d.max[a] - grid.origin()[a]) * grid.inv_dx() - T(1e-6)));
+    }
+    return w;
+}
+
+/// Domain walls: the contact condition on the wall nodes.
+template <class T, int dim>
 void apply_boundary_conditions(SparseGrid<T, dim>& grid, const StepPlan<T, dim>& plan) {
     const Domain<T, dim>& d = plan.domain;
-    IVec<dim> lo, hi;  // wall node indices: g <= lo or g >= hi
-    for (int a = 0; a < dim; ++a) {
-        lo[a] = int(std::floor((d.min[a] - grid.origin()[a]) * grid.inv_dx() + T(1e-6)));
-        hi[a] = int(std::ceil((d.max[a] - grid.origin()[a]) * grid.inv_dx() - T(1e-6)));
-    }
+    const WallNodes<T, dim> walls = wall_nodes(grid, d);
+    const IVec<dim>&lo = walls.lo, &hi = walls.hi;
     auto& v = grid.velocity();
     const auto& mass = grid.mass();
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, grid.block_count(), 16), [&](const auto& r) {

@@ -72,7 +72,12 @@ struct PoissonSystem {
     std::vector<std::int32_t> unknown;     ///< unknown of each cell, -1 if none
     std::vector<std::int32_t> neighbours;  ///< 2 dim per unknown, -1 where none
     std::vector<double> diag;
+    /// Link weight per neighbour slot (the fluid share of the face between the two cells, in
+    /// (0, 1]); empty: every link weighs 1. A_kj = -weight.
+    std::vector<double> weight;
     int width = 0;  ///< 2 dim
+
+    double link(std::size_t k, int m) const { return weight.empty() ? 1.0 : weight[k * std::size_t(width) + std::size_t(m)]; }
     /// Connected groups of fluid cells that touch no air (a closed box, a pocket sealed by
     /// solids): each has the constant null space, so its first cell is pinned at q = 0 and its
     /// right-hand side made mean-free. component: per unknown, the index into `closed`, or -1.
@@ -96,19 +101,66 @@ struct PoissonSystem {
             double s = diag[k] * x[k];
             for (int n = 0; n < width; ++n) {
                 const std::int32_t j = neighbours[k * std::size_t(width) + std::size_t(n)];
-                if (j >= 0) s -= x[std::size_t(j)];
+                if (j >= 0) s -= link(k, n) * x[std::size_t(j)];
             }
             y[k] = s;
         }
     }
 };
 
+/// Connected groups of unknowns (flood fill in unknown order: deterministic) that touch no air and
+/// are not open (open[k]: a moving solid takes up its pressure) are closed: each gets its first
+/// unknown pinned at q = 0, whose links are cut (its neighbours see it as a Dirichlet cell).
+inline void pin_closed_groups(PoissonSystem& P, const std::vector<char>& open) {
+    const std::size_t n = P.cell.size();
+    const auto W = std::size_t(P.width);
+    std::vector<std::int32_t> group(n, -1), stack;
+    std::int32_t groups = 0;
+    P.component.assign(n, -1);
+    for (std::size_t k0 = 0; k0 < n; ++k0) {
+        if (group[k0] >= 0) continue;
+        std::vector<std::int32_t> members;
+        bool is_open = false;
+        stack.assign(1, std::int32_t(k0));
+        group[k0] = groups;
+        while (!stack.empty()) {
+            const std::int32_t k = stack.back();
+            stack.pop_back();
+            members.push_back(k);
+            is_open = is_open || open[std::size_t(k)];
+            for (std::size_t m = 0; m < W; ++m) {
+                const std::int32_t j = P.neighbours[std::size_t(k) * W + m];
+                if (j >= 0 && group[std::size_t(j)] < 0) group[std::size_t(j)] = groups, stack.push_back(j);
+            }
+        }
+        ++groups;
+        if (is_open) continue;
+        const std::int32_t pin = *std::min_element(members.begin(), members.end());
+        for (std::int32_t k : members) P.component[std::size_t(k)] = std::int32_t(P.closed.size());
+        P.closed.push_back(pin);
+    }
+    std::vector<char> is_pin(n, 0);
+    for (std::int32_t k : P.closed) is_pin[std::size_t(k)] = 1;
+    if (!P.closed.empty())
+        for (std::size_t k = 0; k < n; ++k)
+            for (std::size_t m = 0; m < W; ++m) {
+                std::int32_t& j = P.neighbours[k * W + m];
+                if (j >= 0 && (is_pin[std::size_t(j)] || is_pin[k])) j = -1;
+            }
+}
+
 /// The Poisson system of the fluid cells of mac. surface (optional, per cell): the distance [cells]
 /// from a fluid cell's centre to the free surface; a fluid cell next to air then sees p = 0 at that
 /// distance, clamped to [0.1, 1] (ghost fluid [Enright et al. 2003; Gibou et al. 2002]): the link
 /// weighs 1 / theta instead of 1. Empty: p = 0 at the air cell's centre (theta = 1).
+/// share (optional, per axis and cell): the fluid share A_f of the lower face's area (the rest
+/// belongs to a moving solid, grid_update/coupled_projection.h); links and air faces weigh A_f.
+/// open (optional, per cell): cells whose pressure also acts on a moving solid, so that their
+/// group is never closed.
 template <class T, int dim>
-PoissonSystem poisson_system(const MacGrid<T, dim>& mac, const std::vector<T>& surface = {}) {
+PoissonSystem poisson_system(const MacGrid<T, dim>& mac, const std::vector<T>& surface = {},
+                             const std::array<std::vector<T>, std::size_t(dim)>* share = nullptr,
+                             const std::vector<char>* open = nullptr) {
     PoissonSystem P;
     P.width = 2 * dim;
     P.unknown.assign(mac.size(), -1);
@@ -120,80 +172,55 @@ PoissonSystem poisson_system(const MacGrid<T, dim>& mac, const std::vector<T>& s
     const std::size_t n = P.cell.size();
     P.neighbours.assign(n * std::size_t(P.width), -1);
     P.diag.assign(n, 0.0);
-    std::vector<char> air_neighbour(n, 0);
+    if (share) P.weight.assign(n * std::size_t(P.width), 0.0);
+    std::vector<char> opens(n, 0);
     for (std::size_t k = 0; k < n; ++k) {
         const std::size_t i = std::size_t(P.cell[k]);
+        if (open) opens[k] = (*open)[i];
         for (int a = 0; a < dim; ++a)
             for (int s = 0; s < 2; ++s) {
                 const std::int32_t j = mac.neighbour(i, a, s);
                 IVec<dim> g = mac.coords(i);
                 g[a] += s ? 1 : -1;
                 const CellLabel l = mac.label_or_default(j, g);
-                if (l == CellLabel::solid) continue;
+                const std::int32_t face = s ? j : std::int32_t(i);  // the cell storing the face (-1: inactive)
+                const double w = share && face >= 0 ? double((*share)[a][std::size_t(face)]) : 1.0;
+                if (l == CellLabel::solid || !(w > 0)) continue;
+                const std::size_t slot = k * std::size_t(P.width) + std::size_t(2 * a + s);
                 if (l == CellLabel::fluid) {
-                    P.diag[k] += 1.0;
-                    P.neighbours[k * std::size_t(P.width) + std::size_t(2 * a + s)] = P.unknown[std::size_t(j)];
+                    P.diag[k] += w;
+                    P.neighbours[slot] = P.unknown[std::size_t(j)];
+                    if (share) P.weight[slot] = w;
                 } else {
-                    P.diag[k] += 1.0 / surface_theta(surface, i, j);
-                    air_neighbour[k] = 1;
+                    P.diag[k] += w / surface_theta(surface, i, j);
+                    opens[k] = 1;
                 }
             }
     }
-    // Connected groups (flood fill in unknown order: deterministic) without air are closed.
-    std::vector<std::int32_t> group(n, -1), stack;
-    std::int32_t groups = 0;
-    P.component.assign(n, -1);
-    for (std::size_t k0 = 0; k0 < n; ++k0) {
-        if (group[k0] >= 0) continue;
-        std::vector<std::int32_t> members;
-        bool air = false;
-        stack.assign(1, std::int32_t(k0));
-        group[k0] = groups;
-        while (!stack.empty()) {
-            const std::int32_t k = stack.back();
-            stack.pop_back();
-            members.push_back(k);
-            air = air || air_neighbour[std::size_t(k)];
-            for (int m = 0; m < P.width; ++m) {
-                const std::int32_t j = P.neighbours[std::size_t(k) * std::size_t(P.width) + std::size_t(m)];
-                if (j >= 0 && group[std::size_t(j)] < 0) group[std::size_t(j)] = groups, stack.push_back(j);
-            }
-        }
-        ++groups;
-        if (air) continue;
-        const std::int32_t pin = *std::min_element(members.begin(), members.end());
-        for (std::int32_t k : members) P.component[std::size_t(k)] = std::int32_t(P.closed.size());
-        P.closed.push_back(pin);
-    }
-    // Pin: the pinned unknown decouples (q = 0), its neighbours see it as a Dirichlet cell.
-    std::vector<char> is_pin(n, 0);
-    for (std::int32_t k : P.closed) is_pin[std::size_t(k)] = 1;
-    if (!P.closed.empty())
-        for (std::size_t k = 0; k < n; ++k)
-            for (int m = 0; m < P.width; ++m) {
-                std::int32_t& j = P.neighbours[k * std::size_t(P.width) + std::size_t(m)];
-                if (j >= 0 && (is_pin[std::size_t(j)] || is_pin[k])) j = -1;
-            }
+    pin_closed_groups(P, opens);
     return P;
 }
 
-/// MIC(0) factor: precon_k = 1 / sqrt(e_k) [Bridson 2015, fig. 5.7], for any fixed order.
+/// MIC(0) factor: precon_k = 1 / sqrt(e_k) [Bridson 2015, fig. 5.7], for any fixed order and
+/// link weights w (A_kj = -w_kj): e_k = A_kk - sum_{j < k} (w_kj precon_j)^2 (1 + tau sum_l w_jl / w_kj),
+/// l the later neighbours of j other than k.
 inline std::vector<double> mic0_factor(const PoissonSystem& P, double tau = 0.97, double sigma = 0.25) {
     const std::size_t n = P.cell.size();
+    const auto W = std::size_t(P.width);
     std::vector<double> precon(n, 0.0);
     for (std::size_t k = 0; k < n; ++k) {
         double e = P.diag[k];
         for (int m = 0; m < P.width; ++m) {
-            const std::int32_t j = P.neighbours[k * std::size_t(P.width) + std::size_t(m)];
+            const std::int32_t j = P.neighbours[k * W + std::size_t(m)];
             if (j < 0 || std::size_t(j) >= k) continue;
+            const double wkj = P.link(k, m);
             const double pj2 = precon[std::size_t(j)] * precon[std::size_t(j)];
-            // A_kj = -1: (A_kj precon_j)^2, and the modification from j's other later neighbours.
-            int later = 0;
+            double later = 0;  // the modification from j's other later neighbours
             for (int l = 0; l < P.width; ++l) {
-                const std::int32_t o = P.neighbours[std::size_t(j) * std::size_t(P.width) + std::size_t(l)];
-                if (o >= 0 && o > j && std::size_t(o) != k) ++later;
+                const std::int32_t o = P.neighbours[std::size_t(j) * W + std::size_t(l)];
+                if (o >= 0 && o > j && std::size_t(o) != k) later += P.link(std::size_t(j), l);
             }
-            e -= pj2 + tau * pj2 * double(later);
+            e -= wkj * wkj * pj2 + tau * wkj * later * pj2;
         }
         if (e < sigma * P.diag[k]) e = P.diag[k];
         precon[k] = 1.0 / std::sqrt(e);
@@ -205,20 +232,21 @@ inline std::vector<double> mic0_factor(const PoissonSystem& P, double tau = 0.97
 inline void mic0_apply(const PoissonSystem& P, const std::vector<double>& precon, const std::vector<double>& r,
                        std::vector<double>& z) {
     const std::size_t n = P.cell.size();
+    const auto W = std::size_t(P.width);
     std::vector<double>& q = z;  // forward pass in place
     for (std::size_t k = 0; k < n; ++k) {
         double t = r[k];
         for (int m = 0; m < P.width; ++m) {
-            const std::int32_t j = P.neighbours[k * std::size_t(P.width) + std::size_t(m)];
-            if (j >= 0 && std::size_t(j) < k) t += precon[std::size_t(j)] * q[std::size_t(j)];
+            const std::int32_t j = P.neighbours[k * W + std::size_t(m)];
+            if (j >= 0 && std::size_t(j) < k) t += P.link(k, m) * precon[std::size_t(j)] * q[std::size_t(j)];
         }
         q[k] = t * precon[k];
     }
     for (std::size_t k = n; k-- > 0;) {
         double t = q[k];
         for (int m = 0; m < P.width; ++m) {
-            const std::int32_t j = P.neighbours[k * std::size_t(P.width) + std::size_t(m)];
-            if (j >= 0 && std::size_t(j) > k) t += precon[k] * z[std::size_t(j)];
+            const std::int32_t j = P.neighbours[k * W + std::size_t(m)];
+            if (j >= 0 && std::size_t(j) > k) t += P.link(k, m) * precon[k] * z[std::size_t(j)];
         }
         z[k] = t * precon[k];
     }

@@ -8,9 +8,12 @@
 ///   - a wall face (normal to a wall): Dirichlet, the solid's velocity;
 ///   - inside a wall (tangential, two solid cells): on a slip wall no flux (zero shear, the
 ///     mirror condition), on a sticky wall Dirichlet 0 (no-slip);
+///   - a face held at a body's velocity (on or inside a no-slip MPM body, two-way coupling):
+///     Dirichlet with that velocity;
 ///   - an air face: Dirichlet with its extrapolated value (the simple free-surface condition;
 ///     the exact traction-free condition [Batty & Bridson 2008] is not modelled).
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -46,7 +49,8 @@ struct ViscositySystem {
 };
 
 template <class T, int dim>
-ViscositySystem<dim> viscosity_system(const MacGrid<T, dim>& mac, int a, double c, bool no_slip) {
+ViscositySystem<dim> viscosity_system(const MacGrid<T, dim>& mac, int a, double c, bool no_slip,
+                                      const std::vector<char>* held = nullptr) {
     ViscositySystem<dim> S;
     S.c = c;
     std::vector<std::int32_t> unknown(mac.size(), -1);
@@ -65,6 +69,11 @@ ViscositySystem<dim> viscosity_system(const MacGrid<T, dim>& mac, int a, double 
                 const std::int32_t j = mac.neighbour(i, d, s);
                 if (j < 0) continue;
                 const FaceKind kind = mac.kind[a][std::size_t(j)];
+                if (held && !held->empty() && (*held)[std::size_t(j)]) {
+                    S.diag[k] += c;
+                    S.b[k] += c * double(mac.u[a][std::size_t(j)]);
+                    continue;
+                }
                 if (kind == FaceKind::inside && !no_slip) continue;
                 S.diag[k] += c;
                 if (kind == FaceKind::fluid)
@@ -78,14 +87,15 @@ ViscositySystem<dim> viscosity_system(const MacGrid<T, dim>& mac, int a, double 
 
 /// Solves each component's system by Jacobi-preconditioned CG (core/pcg.h) from x = b / diag, and
 /// writes the result to mac.u. Returns the worst component's report (most iterations, largest
-/// residual, converged only if all did).
+/// residual, converged only if all did). held (optional, per axis and face): faces held at their velocity.
 template <class T, int dim>
-SolveReport apply_viscosity(MacGrid<T, dim>& mac, T nu, T dt, bool no_slip, double tolerance, int max_iterations = 1000) {
+SolveReport apply_viscosity(MacGrid<T, dim>& mac, T nu, T dt, bool no_slip, double tolerance, int max_iterations = 1000,
+                            const std::array<std::vector<char>, std::size_t(dim)>* held = nullptr) {
     SolveReport worst;
     const double c = double(dt) * double(nu) / (double(mac.dx()) * double(mac.dx()));
     if (!(c > 0)) return worst;
     for (int a = 0; a < dim; ++a) {
-        const ViscositySystem<dim> S = viscosity_system(mac, a, c, no_slip);
+        const ViscositySystem<dim> S = viscosity_system(mac, a, c, no_slip, held ? &(*held)[std::size_t(a)] : nullptr);
         const std::size_t n = S.face.size();
         if (n == 0) continue;
         std::vector<double> x(n);

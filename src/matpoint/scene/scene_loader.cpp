@@ -190,6 +190,7 @@ struct BodySpec {
     Vec<double, dim> velocity = Vec<double, dim>::Zero();
     AngularVec<double, dim> angular_velocity = AngularVec<double, dim>::Zero();
     bool hydrostatic = false;
+    std::optional<bool> slip;  ///< `coupling.slip`: how a projection liquid flows along this MPM body
     std::string shape_pointer, ppc_pointer, initial_pointer;  ///< for the messages of validate and build
 };
 
@@ -265,6 +266,7 @@ void parse_solver(JsonReader& root, SceneSpec<T, dim>& spec) {
         solver.volume_correction = s.positive_or("volume_correction", 0.5, true);
         solver.ghost_fluid = s.choice("free_surface", free_surface_names, std::optional(FreeSurface::ghost_fluid)) ==
                              FreeSurface::ghost_fluid;
+        solver.coupling = s.choice("coupling", coupling_names, std::optional(Coupling::two_way));
         solver.dt_max = s.positive_or("dt_max", 1e-3);
         solver.fixed_dt = s.positive_or("dt", 0.0, true);
         s.choice("precision", {"double", "float"}, "double");  // chosen in load_scene_json
@@ -286,6 +288,7 @@ void parse_solver(JsonReader& root, SceneSpec<T, dim>& spec) {
     solved["pressure_max_iterations"] = solver.pressure_max_iterations;
     solved["volume_correction"] = solver.volume_correction;
     solved["free_surface"] = to_string(solver.ghost_fluid ? FreeSurface::ghost_fluid : FreeSurface::cell);
+    solved["coupling"] = to_string(solver.coupling);
     solved["precision"] = std::is_same_v<T, float> ? "float" : "double";
 }
 
@@ -349,6 +352,11 @@ BodySpec<dim> parse_body(JsonReader& b, std::size_t bi, std::map<std::string, in
     body.angular_velocity = read_angular_velocity<dim>(b);
     const std::string initial = b.choice("initial_state", {"rest", "hydrostatic"}, "rest");
     body.hydrostatic = initial == "hydrostatic";
+    if (b.has("coupling")) {
+        JsonReader c = b.object("coupling");
+        if (c.has("slip")) body.slip = c.boolean_or("slip", true);
+        c.finish();
+    }
     b.finish();
     body.shape_pointer = b.pointer_of("shape");
     body.ppc_pointer = b.pointer_of("particles_per_cell");
@@ -358,6 +366,7 @@ BodySpec<dim> parse_body(JsonReader& b, std::size_t bi, std::map<std::string, in
     resolved["particles_per_cell"] = body.particles_per_cell;
     resolved["name"] = body.name;
     resolved["initial_state"] = initial;
+    if (body.slip) resolved["coupling"]["slip"] = *body.slip;
     resolved["velocity"] = std::vector<double>(body.velocity.data(), body.velocity.data() + dim);
     const AngularVec<double, dim>& omega = body.angular_velocity;
     resolved["angular_velocity"] =
@@ -424,7 +433,7 @@ void validate(const SceneSpec<T, dim>& spec) {
                              " particles, more than the limit of " + format_number(cap) +
                              " (raise dx or lower particles_per_cell)");
     }
-    // Projection fluids next to MPM bodies (one-way coupled): the MPM step's CFL limit holds.
+    // Projection fluids next to MPM bodies: the MPM step's CFL limit holds.
     bool mpm_bodies = false;
     for (const BodySpec<dim>& body : spec.bodies) mpm_bodies = mpm_bodies || !spec.materials[std::size_t(body.material)].projection();
     if (mpm_bodies && spec.solver.cfl > 1)
@@ -490,7 +499,7 @@ void add_particles(const SceneSpec<T, dim>& spec, const BodySpec<dim>& body, Sim
             top = std::max(top, body.shape.type == ShapeType::box ? up.dot(corner) : up.dot(body.shape.center) + body.shape.radius);
         }
     }
-    const int index = sim.add_body(body.name, body.material);
+    const int index = sim.add_body(body.name, body.material, body.slip);
     sim.particles().reserve(sim.particles().size() + xs.size());  // exact: no doubling growth
     for (const auto& x : xs) {
         Vec<double, dim> v = body.velocity;

@@ -84,6 +84,8 @@ public:
     }
 
     const SparseGrid<T, dim>& grid() const { return m_grid; }
+    /// The grid between (2) and (3), for the two-way coupled pressure solve that pushes its nodes.
+    SparseGrid<T, dim>& coupled_grid() { return m_grid; }
     const MaterialMask& materials_owned() const { return m_mpm; }
 
     /// The stages in words, e.g. "MPM (quadratic, APIC): sort by block, P2G with stress, grid update

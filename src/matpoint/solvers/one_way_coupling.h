@@ -1,9 +1,9 @@
 #pragma once
-/// One-way coupling of projection fluids and MPM bodies: the MPM step runs first, then the
+/// One-way coupling of projection fluids and MPM bodies (`solver.coupling: "one_way"`, for
+/// comparison with the two-way solve of two_way_coupling.h): the MPM step runs first, then the
 /// fluid's, in which the cells holding an MPM particle are solid and their wall faces move with
 /// the MPM grid velocity after its grid update (u.n = u_solid.n). The liquid does not push back
-/// (no buoyancy, no drag on the bodies): Simulation::step_one_way_coupled is the one place that
-/// orders the two, and the two-way coupled solve replaces it.
+/// (no buoyancy, no drag on the bodies). Simulation::step_mixed orders the two.
 #include <cstdint>
 #include <vector>
 

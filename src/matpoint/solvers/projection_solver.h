@@ -23,6 +23,7 @@
 #include "matpoint/particles/material_runs.h"
 #include "matpoint/solvers/one_way_coupling.h"
 #include "matpoint/solvers/step_context.h"
+#include "matpoint/solvers/two_way_coupling.h"
 
 namespace matpoint {
 
@@ -69,40 +70,15 @@ public:
     /// Whether the particles must store the whole C: APIC's affine rows.
     static bool needs_C(const StepPlan<T, dim>& plan) { return plan.transfer == Transfer::apic; }
 
-    /// One step of size dt; walls: the MPM bodies as moving walls (one-way coupling), or none.
-    /// Returns the checks of its particles' new state.
-    ParticleCheck step(StepContext<T, dim>& c, T dt, const MpmBodiesAsWalls<T, dim>* walls = nullptr) {
-        ProjectionStats stats;
-        ParticleCheck check;
-        dispatch_kernel(m_plan.kernel, [&](auto kernel) {
-            using Kernel = decltype(kernel);
-            std::vector<char> mpm_solid;  // per MAC cell: solid because an MPM body is in it
-            {
-                StageTimer timer(c.times.sort);
-                mpm_solid = build_cells<Kernel>(c, dt, walls);
-            }
-            {
-                StageTimer timer(c.times.p2g);  // (1)
-                particles_to_mac<Kernel>(c.particles, m_fluid, m_plan, m_mac);
-            }
-            std::array<std::vector<T>, dim> correction;  // advection-only velocity of the volume correction
-            {
-                StageTimer timer(c.times.grid);  // (2)
-                set_boundary_velocities<Kernel>(c, dt, walls, mpm_solid);
-                apply_forces(dt, stats);
-                correction = project(c.particles, dt, stats);
-                extrapolate<Kernel>(false);
-            }
-            {
-                StageTimer timer(c.times.g2p);  // (3)
-                mac_to_particles<Kernel>(m_mac, m_fluid, m_plan, c.particles);
-            }
-            StageTimer timer(c.times.particles);  // (4)
-            check = advect(c, dt, correction);
-        });
-        m_last = stats;
-        m_worst.merge(stats);
-        return check;
+    /// One step of size dt of the liquid alone, with the MPM bodies as moving walls (one-way
+    /// coupling), or with the MPM bodies in the pressure solve (two-way: their grid's nodes are
+    /// pushed). Returns the checks of its particles' new state.
+    ParticleCheck step(StepContext<T, dim>& c, T dt) { return step_with(c, dt, nullptr, nullptr); }
+    ParticleCheck step(StepContext<T, dim>& c, T dt, const MpmBodiesAsWalls<T, dim>& walls) {
+        return step_with(c, dt, &walls, nullptr);
+    }
+    ParticleCheck step(StepContext<T, dim>& c, T dt, const MpmBodiesInFluid<T, dim>& bodies) {
+        return step_with(c, dt, nullptr, &bodies);
     }
 
     const MacGrid<T, dim>& mac() const { return m_mac; }
@@ -139,6 +115,52 @@ public:
     }
 
 private:
+    /// What a step knows of the MPM bodies: the one-way walls' cells, or the two-way bodies'
+    /// cells and the faces that carry a body's velocity.
+    struct Bodies {
+        const MpmBodiesAsWalls<T, dim>* walls = nullptr;
+        const MpmBodiesInFluid<T, dim>* coupled = nullptr;
+        std::vector<char> wall_cells;
+        std::vector<BodyCell> cells;
+        std::array<std::vector<char>, dim> held;  ///< per face: carries the body's velocity (two-way)
+        std::array<std::vector<T>, dim> liquid_u;  ///< the liquid's face velocities, before the bodies' (two-way)
+    };
+
+    ParticleCheck step_with(StepContext<T, dim>& c, T dt, const MpmBodiesAsWalls<T, dim>* walls,
+                            const MpmBodiesInFluid<T, dim>* coupled) {
+        ProjectionStats stats;
+        ParticleCheck check;
+        Bodies bodies{walls, coupled, {}, {}, {}, {}};
+        dispatch_kernel(m_plan.kernel, [&](auto kernel) {
+            using Kernel = decltype(kernel);
+            {
+                StageTimer timer(c.times.sort);
+                build_cells<Kernel>(c, dt, bodies);
+            }
+            {
+                StageTimer timer(c.times.p2g);  // (1)
+                particles_to_mac<Kernel>(c.particles, m_fluid, m_plan, m_mac);
+            }
+            std::array<std::vector<T>, dim> correction;  // advection-only velocity of the volume correction
+            {
+                StageTimer timer(c.times.grid);  // (2)
+                set_boundary_velocities<Kernel>(c, dt, bodies);
+                apply_forces(dt, stats, bodies);
+                correction = project(c.particles, dt, stats, bodies);
+                extrapolate<Kernel>(false, bodies.held);
+            }
+            {
+                StageTimer timer(c.times.g2p);  // (3)
+                mac_to_particles<Kernel>(m_mac, m_fluid, m_plan, c.particles);
+            }
+            StageTimer timer(c.times.particles);  // (4)
+            check = advect(c, dt, correction);
+        });
+        m_last = stats;
+        m_worst.merge(stats);
+        return check;
+    }
+
     std::vector<Vec<T, dim>> fluid_positions(const ParticleSet<T, dim>& p) const {
         if (m_fluid.all()) return p.x;
         std::vector<Vec<T, dim>> xs;
@@ -149,25 +171,28 @@ private:
 
     /// The MAC cells near the fluid and their labels at the end of the step (colliders, MPM bodies).
     template <class Kernel>
-    std::vector<char> build_cells(StepContext<T, dim>& c, T dt, const MpmBodiesAsWalls<T, dim>* walls) {
+    void build_cells(StepContext<T, dim>& c, T dt, Bodies& bodies) {
         if (m_fluid.all())  // sparse: only cells near the fluid
             m_mac.rebuild(c.particles.x, Kernel::support);
         else
             m_mac.rebuild(fluid_positions(c.particles), Kernel::support);
         label_cells(m_mac, c.colliders, double(c.time) + double(dt));
-        return walls ? walls->mark_solid_cells(m_mac, c.particles) : std::vector<char>{};
+        if (bodies.walls) bodies.wall_cells = bodies.walls->mark_solid_cells(m_mac, c.particles);
+        if (bodies.coupled) bodies.cells = bodies.coupled->mark_solid_cells(m_mac, c.particles);
     }
 
     /// Extrapolates the face velocities from the known faces (wall faces, and fluid faces that got
     /// particle mass where with_weight) into the faces around them.
+    /// held (per face, may be empty): faces that carry a body's velocity, known too.
     template <class Kernel>
-    void extrapolate(bool with_weight) {
+    void extrapolate(bool with_weight, const std::array<std::vector<char>, dim>& held) {
         std::array<std::vector<std::uint8_t>, dim> known;
         for (int a = 0; a < dim; ++a) {
             known[a].assign(m_mac.size(), 0);
             for (std::size_t i = 0; i < m_mac.size(); ++i) {
                 const FaceKind k = m_mac.kind[a][i];
-                known[a][i] = k == FaceKind::wall || (k == FaceKind::fluid && (!with_weight || m_mac.weight[a][i] > T(0)));
+                known[a][i] = k == FaceKind::wall || (k == FaceKind::fluid && (!with_weight || m_mac.weight[a][i] > T(0))) ||
+                              (!held[a].empty() && held[a][i]);
             }
         }
         extrapolate_velocities(m_mac, known, Kernel::support + 1);
@@ -176,20 +201,28 @@ private:
     /// Wall faces take the solid's velocity (domain, colliders, MPM bodies), then the velocities
     /// are extended into the faces no particle reached.
     template <class Kernel>
-    void set_boundary_velocities(StepContext<T, dim>& c, T dt, const MpmBodiesAsWalls<T, dim>* walls,
-                                 const std::vector<char>& mpm_solid) {
+    void set_boundary_velocities(StepContext<T, dim>& c, T dt, Bodies& bodies) {
         set_wall_velocities(m_mac, c.colliders, double(c.time) + double(dt));
-        if (walls && !mpm_solid.empty()) walls->set_wall_velocities(m_mac, mpm_solid);
-        extrapolate<Kernel>(true);
+        if (bodies.walls) bodies.walls->set_wall_velocities(m_mac, bodies.wall_cells);
+        if (bodies.coupled) {
+            bodies.liquid_u = m_mac.u;
+            bodies.held = bodies.coupled->set_body_velocities(m_mac, bodies.cells);
+        }
+        extrapolate<Kernel>(true, bodies.held);
     }
 
     /// FLIP's copy of the transferred velocities, gravity, and the implicit viscosity.
-    void apply_forces(T dt, ProjectionStats& stats) {
+    void apply_forces(T dt, ProjectionStats& stats, Bodies& bodies) {
         if (m_plan.transfer == Transfer::flip) m_mac.u_old = m_mac.u;
-        if (m_plan.apply_gravity) apply_mac_gravity(m_mac, m_plan.gravity, dt);
+        if (m_plan.apply_gravity) {
+            apply_mac_gravity(m_mac, m_plan.gravity, dt);
+            for (int a = 0; a < dim && bodies.coupled; ++a)
+                for (T& u : bodies.liquid_u[a]) u += dt * m_plan.gravity[a];
+        }
         if (m_viscosity > T(0)) {
-            const SolveReport v = apply_viscosity(m_mac, m_viscosity / m_density, dt,
-                                                  m_plan.domain.boundary == BoundaryMode::sticky, m_settings.pressure_tolerance);
+            const SolveReport v =
+                apply_viscosity(m_mac, m_viscosity / m_density, dt, m_plan.domain.boundary == BoundaryMode::sticky,
+                                m_settings.pressure_tolerance, 1000, bodies.coupled ? &bodies.held : nullptr);
             stats.viscosity_iterations = v.iterations;
             stats.note("viscosity", v);
         }
@@ -197,16 +230,18 @@ private:
 
     /// The pressure projection, then the volume correction's advection-only velocity (empty
     /// arrays where it does not run).
-    std::array<std::vector<T>, dim> project(const ParticleSet<T, dim>& p, T dt, ProjectionStats& stats) {
+    std::array<std::vector<T>, dim> project(const ParticleSet<T, dim>& p, T dt, ProjectionStats& stats, Bodies& bodies) {
         std::vector<T> surface, rho;
         if (m_settings.volume_correction > 0 || m_settings.ghost_fluid) rho = cell_densities(m_mac, p, m_fluid);
         if (m_settings.ghost_fluid) {
             surface = surface_distances(m_mac, rho, m_density);
             demote_surface_cells(m_mac, surface);
         }
-        const PoissonSystem poisson = poisson_system(m_mac, surface);  // for both solves
-        const SolveReport r = project_pressure(m_mac, poisson, m_density, dt, m_settings.pressure_tolerance,
-                                               m_settings.pressure_max_iterations, surface);
+        std::array<std::vector<T>, dim> share;  // the fluid's share of each face (two-way)
+        const SolveReport r = bodies.coupled ? project_with_bodies(p, dt, surface, bodies, share)
+                                             : project_pressure(m_mac, poisson_system(m_mac, surface), m_density, dt,
+                                                                m_settings.pressure_tolerance,
+                                                                m_settings.pressure_max_iterations, surface);
         stats.pressure_iterations = r.iterations;
         stats.pressure_residual = r.residual;
         stats.note("pressure", r);
@@ -215,10 +250,27 @@ private:
         bool any = false;
         const std::vector<T> source = volume_correction_source(rho, dt, any);
         if (!any) return correction;
+        // The fluid alone (the bodies as walls): the correction moves only the liquid's particles.
+        const PoissonSystem poisson = poisson_system(m_mac, surface, bodies.coupled ? &share : nullptr);
         SolveReport v;
         correction = volume_correction_velocity(m_mac, poisson, source, 1e-3, m_settings.pressure_max_iterations, surface, v);
         stats.note("volume correction", v);
         return correction;
+    }
+
+    /// The coupled solve of the liquid and the MPM bodies' nodes (two_way_coupling.h), whose
+    /// velocities go back to the MPM grid; then the faces on and in the bodies take their new
+    /// velocities. share: the fluid's face shares it used.
+    SolveReport project_with_bodies(const ParticleSet<T, dim>& p, T dt, const std::vector<T>& surface, Bodies& bodies,
+                                    std::array<std::vector<T>, dim>& share) {
+        std::vector<char> open;
+        SolidFaces<dim> solid = bodies.coupled->solid_faces(m_mac, p, bodies.cells, m_density, bodies.liquid_u, share, open);
+        const PoissonSystem poisson = poisson_system(m_mac, surface, &share, &open);
+        const SolveReport r = project_coupled(m_mac, poisson, share, solid, m_density, dt, m_settings.pressure_tolerance,
+                                              m_settings.pressure_max_iterations, surface);
+        bodies.coupled->write_back(solid);
+        bodies.held = bodies.coupled->set_body_velocities(m_mac, bodies.cells);
+        return r;
     }
 
     /// Divergence target of the volume correction per cell: cells denser than rest spread by

@@ -4,6 +4,7 @@
 /// (solvers/) own their grids and stages; Simulation decides once, in start(), which of them run.
 #include <atomic>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,10 @@ namespace matpoint {
 struct BodyInfo {
     std::string name;
     int material = 0;
+    /// MPM bodies beside a projection liquid (two-way coupling): the liquid slides along the body
+    /// (true) or sticks to it; unset: slip, or no-slip where the liquid is viscous enough that its
+    /// boundary layer spans a cell (grid Reynolds number sqrt(|g| dx) dx / nu <= 1).
+    std::optional<bool> slip;
 };
 
 /// What advance_to() did.
@@ -34,8 +39,11 @@ struct StepSummary {
 enum class StepSequence {
     mpm,         ///< every body is solved by MPM
     projection,  ///< every body is an incompressible_fluid
-    /// Projection fluids and MPM bodies: the MPM step, then the fluid with the MPM bodies as
-    /// moving walls (one-way coupling, solvers/one_way_coupling.h).
+    /// Projection fluids and MPM bodies in one pressure solve (two-way coupling,
+    /// solvers/two_way_coupling.h): the default.
+    coupled,
+    /// Projection fluids and MPM bodies, `solver.coupling: "one_way"`: the MPM step, then the
+    /// fluid with the MPM bodies as moving walls (solvers/one_way_coupling.h).
     mpm_then_projection,
 };
 
@@ -44,8 +52,12 @@ enum class StepSequence {
 /// particles, E = sum 1/2 m |v|^2 - sum m g.x, stays below the energy at the start (kinetic,
 /// gravitational and elastic, sum V0 psi) plus the work moving colliders did since. A step whose
 /// E exceeds that bound by more than `allowance` (a quarter of the largest kinetic energy seen,
-/// plus M |g| dx for position corrections and clamping) is a blow-up. Off where the sums are no
-/// bound: one-way coupled fluid and MPM bodies, and projection fluids with moving colliders.
+/// plus M |g| dx for position corrections and clamping) is a blow-up. Two-way coupled scenes keep
+/// the bound: the coupled pressure solve is the projection, in the kinetic-energy norm of the
+/// fluid faces and solid nodes, onto the velocities without volume flux (it removes energy, never
+/// adds it), and the MPM forces and transfers are those of an MPM-only scene. Off where the sums
+/// are no bound: one-way coupled fluid and MPM bodies (the bodies do work on the liquid that
+/// nobody pays for), and scenes with moving colliders beside a projection fluid.
 struct EnergyBudget {
     bool active = false;
     double initial = 0, collider_work = 0, max_kinetic = 0, slack = 0;
@@ -106,7 +118,8 @@ public:
 
     // ---- set-up, then start() once ------------------------------------------------------------
     int add_material(const Material<T, dim>& m);
-    int add_body(const std::string& name, int material);
+    /// slip: how a projection liquid flows along this MPM body (BodyInfo::slip).
+    int add_body(const std::string& name, int material, std::optional<bool> slip = std::nullopt);
     void add_collider(Collider<dim> c) { m_colliders.push_back(std::move(c)); }
     ParticleSet<T, dim>& particles() { return m_particles; }
     /// Ends the set-up: builds the solvers the bodies need (StepSequence), finalises the particles
@@ -183,10 +196,10 @@ public:
 
 private:
     StepContext<T, dim> context() { return {m_particles, m_materials, m_colliders, m_time, m_times}; }
-    /// Mixed scenes, one-way coupled: MPM P2G and grid update, the fluid with the MPM bodies as
-    /// moving walls at their new velocity, then MPM G2P and particle update. The one place that
-    /// orders the two solvers.
-    ParticleCheck step_one_way_coupled(T dt);
+    /// Mixed scenes: MPM P2G and grid update, the fluid's step with the MPM bodies in its
+    /// pressure solve (two-way) or as moving walls at their new velocity (one-way), then MPM G2P
+    /// and particle update. The one place that orders the two solvers.
+    ParticleCheck step_mixed(T dt);
     void build_solvers();
     /// Throws SimulationError for the step just taken when a particle failed a check, the energy
     /// exceeds its budget or a strict solve stopped at its limit.
@@ -205,6 +218,7 @@ private:
     ParticleSet<T, dim> m_particles;
     std::vector<Material<T, dim>> m_materials;
     std::vector<BodyInfo> m_bodies;
+    std::vector<char> m_no_slip;  ///< per body, resolved in start()
     std::vector<Collider<dim>> m_colliders;
     StepSequence m_sequence = StepSequence::mpm;
     std::unique_ptr<MpmSolver<T, dim>> m_mpm;

@@ -29,8 +29,8 @@ int Simulation<T, dim>::add_material(const Material<T, dim>& m) {
 }
 
 template <class T, int dim>
-int Simulation<T, dim>::add_body(const std::string& name, int material) {
-    m_bodies.push_back({name, material});
+int Simulation<T, dim>::add_body(const std::string& name, int material, std::optional<bool> slip) {
+    m_bodies.push_back({name, material, slip});
     return int(m_bodies.size()) - 1;
 }
 
@@ -74,10 +74,19 @@ void Simulation<T, dim>::build_solvers() {
         viscosity = std::max(viscosity, m.dynamic_viscosity());
         ++projection_materials;
     }
-    m_sequence = projection_materials == 0      ? StepSequence::mpm
-                 : projection_materials == used ? StepSequence::projection
-                                                : StepSequence::mpm_then_projection;
-    const bool mixed = m_sequence == StepSequence::mpm_then_projection;
+    const bool mixed = projection_materials > 0 && projection_materials < used;
+    m_sequence = projection_materials == 0                ? StepSequence::mpm
+                 : !mixed                                 ? StepSequence::projection
+                 : m_solver.coupling == Coupling::two_way ? StepSequence::coupled
+                                                          : StepSequence::mpm_then_projection;
+    // No-slip by default where the liquid's boundary layer spans a cell: grid Reynolds number
+    // U dx / nu <= 1 with U = sqrt(|g| dx) (gravity waves of one cell; 9.81 m/s^2 without gravity).
+    // Water (nu = 1e-6 m^2/s) slides along bodies at any practical dx; honey sticks.
+    const double g = m_plan.gravity.norm() > T(0) ? double(m_plan.gravity.norm()) : 9.81;
+    const double nu = double(viscosity) / double(density), dx = double(m_dx);
+    m_no_slip.assign(m_bodies.size(), 0);
+    for (std::size_t b = 0; b < m_bodies.size(); ++b)
+        m_no_slip[b] = m_bodies[b].slip ? !*m_bodies[b].slip : nu > 0 && std::sqrt(g * dx) * dx / nu <= 1;
     if (m_sequence != StepSequence::projection) {
         MaterialMask mpm;
         if (mixed)
@@ -117,7 +126,8 @@ void Simulation<T, dim>::advance_one_step(T dt) {
     switch (m_sequence) {
         case StepSequence::mpm: check = m_mpm->step(c, dt); break;
         case StepSequence::projection: check = m_projection->step(c, dt); break;
-        case StepSequence::mpm_then_projection: check = step_one_way_coupled(dt); break;
+        case StepSequence::coupled:
+        case StepSequence::mpm_then_projection: check = step_mixed(dt); break;
     }
     m_max_speed = T(check.max_speed);
     m_time += dt;
@@ -126,12 +136,18 @@ void Simulation<T, dim>::advance_one_step(T dt) {
 }
 
 template <class T, int dim>
-ParticleCheck Simulation<T, dim>::step_one_way_coupled(T dt) {
+ParticleCheck Simulation<T, dim>::step_mixed(T dt) {
     StepContext<T, dim> c = context();
     m_mpm->transfer_to_grid(c, dt);                 // (1) P2G
     const double work = m_mpm->update_grid(c, dt);  // (2) grid update
-    const MpmBodiesAsWalls<T, dim> walls{m_mpm->grid(), m_mpm->materials_owned()};
-    const ParticleCheck fluid = m_projection->step(c, dt, &walls);
+    ParticleCheck fluid;
+    if (m_sequence == StepSequence::coupled) {
+        const MpmBodiesInFluid<T, dim> bodies{m_mpm->coupled_grid(), m_mpm->materials_owned(), m_materials,
+                                              m_plan.domain, m_colliders, double(m_time + dt), m_no_slip};
+        fluid = m_projection->step(c, dt, bodies);
+    } else {
+        fluid = m_projection->step(c, dt, MpmBodiesAsWalls<T, dim>{m_mpm->grid(), m_mpm->materials_owned()});
+    }
     m_mpm->transfer_to_particles(c);                    // (3) G2P
     ParticleCheck check = m_mpm->update_particles(c, dt);  // (4) particle update
     check.collider_work += work;
@@ -147,6 +163,9 @@ std::string Simulation<T, dim>::stages() const {
     switch (m_sequence) {
         case StepSequence::mpm: return m_mpm->describe(walls, m_stores_F);
         case StepSequence::projection: return m_projection->describe(walls);
+        case StepSequence::coupled:
+            return m_mpm->describe(walls, m_stores_F) + " with its nodes near the liquid in the pressure solve of " +
+                   m_projection->describe(walls + ", the MPM bodies two-way coupled");
         case StepSequence::mpm_then_projection: break;
     }
     return m_mpm->describe(walls, m_stores_F) + "; then " + m_projection->describe(walls) + " with the MPM bodies as moving walls";
@@ -194,7 +213,8 @@ void Simulation<T, dim>::start_energy_budget() {
     bool moving_colliders = false;
     for (const Collider<dim>& c : m_colliders) moving_colliders = moving_colliders || c.moving();
     m_energy = EnergyBudget{};
-    m_energy.active = m_sequence == StepSequence::mpm || (m_sequence == StepSequence::projection && !moving_colliders);
+    m_energy.active = m_sequence == StepSequence::mpm ||
+                      ((m_sequence == StepSequence::projection || m_sequence == StepSequence::coupled) && !moving_colliders);
     const auto& p = m_particles;
     double mass = 0, kinetic = 0;
     for (std::size_t i = 0; i < p.size(); ++i) {

@@ -1,0 +1,205 @@
+#pragma once
+/// (2) The coupled pressure projection of a liquid and MPM solids: one symmetric positive definite
+/// solve for the pressure that makes the combined velocity field divergence-free, in the
+/// variational form of Batty, Bertails & Bridson 2007 (face area shares of solid and fluid)
+/// extended to deformable solids through the interpolation between solid grid nodes and MAC faces,
+/// as in Robinson-Mosher, Shinar, Gretarsson, Su & Fedkiw 2008.
+///
+/// The unknowns are q = dt p / (rho_f dx) on the fluid cells (pressure_projection.h). A face f of
+/// area dx^(d-1), normal e_a, splits into a fluid share A_f and a solid share A_s = 1 - A_f. The
+/// solid's normal velocity on it is the mass-weighted mean of its 2^(d-1) corner nodes,
+/// (J v)_f = sum_n m_n v_n,a / S_f, S_f = sum_n m_n (the MPM nodes are the MAC cell corners).
+/// Minimising the kinetic energy of fluid faces (mass rho_f dx^d A_f) and solid nodes (m_n) under
+/// the constraint, per fluid cell, that the volume flux sum_faces +-(A_f u_f + A_s (J v)_f) vanish,
+/// gives the impulses
+///   fluid face:  u_f -= q_hi - q_lo                                (the plain projection),
+///   solid node:  v_n,a -= rho_f dx^d sum_{f ∋ n, axis a} A_s,f (q_hi - q_lo)_f / S_f,
+/// and, eliminating the velocities, the system L q = b with
+///   L = G^T A_f G + rho_f dx^d G^T A_s J M^-1 J^T A_s G,   b_i = -sum_faces +-(A_f u*_f + A_s (J v*)_f),
+/// G the cell-to-face difference, M the node masses. Both terms are symmetric positive
+/// semidefinite, and L is definite on every group of fluid cells that touches air or a free solid.
+/// The pressure force on the solid is the force the fluid feels with the sign turned, face by
+/// face (J^T's weights sum to one), so the sum of fluid and solid momentum changes only by the
+/// pressure at air and at fixed walls. Nodes held by a domain wall or a collider take no
+/// impulse (M^-1 = 0 there: the wall takes it). On a free-surface face the fluid term uses the
+/// ghost-fluid distance theta and the solid term theta = 1, which keeps L symmetric.
+///
+/// Solved by PCG with MIC(0) of the fluid term plus the solid term's diagonal face by face.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "matpoint/core/pcg.h"
+#include "matpoint/grid/mac_grid.h"
+#include "matpoint/grid_update/pressure_projection.h"
+
+namespace matpoint {
+
+/// The faces of a MAC grid with a solid share, and the MPM nodes at their corners.
+template <int dim>
+struct SolidFaces {
+    static constexpr int corners = 1 << (dim - 1);
+    struct Face {
+        std::int32_t cell = -1;  ///< the MAC cell whose lower face (along axis) it is
+        int axis = 0;
+        double share = 0;        ///< A_s in (0, 1]
+        double mass = 0;         ///< S_f: the mass of its corner nodes along axis [kg]
+        std::array<std::int32_t, corners> node{};  ///< local node index, -1: no node with mass
+    };
+    std::vector<Face> faces;
+    /// Per axis [kg]: the body's mass, plus the liquid on the faces of that axis that the body
+    /// carries (a face wholly the solid's moves the liquid beside it at the body's normal
+    /// velocity: its liquid mass and momentum join the corner nodes, two_way_coupling.h).
+    std::vector<Vec<double, dim>> node_mass;
+    std::vector<char> node_free;              ///< takes the pressure impulse (not held by a wall or collider)
+    std::vector<Vec<double, dim>> velocity;   ///< node velocities v* before the solve, then after [m/s]
+    std::vector<std::int64_t> node_index;     ///< the node's storage index in the MPM grid
+    double rho_dx_d = 0;                      ///< rho_f dx^d [kg]
+
+    /// (J v)_f: the solid's normal velocity on face f.
+    double face_velocity(const Face& f, const std::vector<Vec<double, dim>>& v) const {
+        double s = 0;
+        for (std::int32_t n : f.node)
+            if (n >= 0) s += node_mass[std::size_t(n)][f.axis] * v[std::size_t(n)][f.axis];
+        return s / f.mass;
+    }
+
+    /// The node velocity changes dv for the face differences dq_f = (q_hi - q_lo)_f.
+    void node_impulses(const std::vector<double>& dq, std::vector<Vec<double, dim>>& dv) const {
+        dv.assign(node_mass.size(), Vec<double, dim>::Zero());
+        for (std::size_t k = 0; k < faces.size(); ++k) {
+            const Face& f = faces[k];
+            const double g = rho_dx_d * f.share * dq[k] / f.mass;
+            for (std::int32_t n : f.node)
+                if (n >= 0 && node_free[std::size_t(n)]) dv[std::size_t(n)][f.axis] -= g;
+        }
+    }
+
+    /// sum_f K_ff A_s^2 rho_f dx^d for one face: its own term of L's diagonal.
+    double diagonal(const Face& f) const {
+        double k = 0;
+        for (std::int32_t n : f.node)
+            if (n >= 0 && node_free[std::size_t(n)]) k += node_mass[std::size_t(n)][f.axis];
+        return rho_dx_d * f.share * f.share * k / (f.mass * f.mass);
+    }
+};
+
+/// The coupled system on the fluid cells of P (poisson_system with the fluid shares).
+template <class T, int dim>
+class CoupledSystem {
+public:
+    CoupledSystem(const MacGrid<T, dim>& mac, const PoissonSystem& P, const SolidFaces<dim>& solid)
+        : m_mac(mac), m_P(P), m_solid(solid) {
+        m_lo.resize(solid.faces.size());
+        m_hi.resize(solid.faces.size());
+        for (std::size_t k = 0; k < solid.faces.size(); ++k) {
+            const auto& f = solid.faces[k];
+            const std::int32_t lo = mac.neighbour(std::size_t(f.cell), f.axis, 0);
+            m_hi[k] = P.unknown[std::size_t(f.cell)];
+            m_lo[k] = lo >= 0 ? P.unknown[std::size_t(lo)] : -1;
+        }
+    }
+
+    /// Face differences (q_hi - q_lo) of the solid faces, q = 0 off the unknowns.
+    std::vector<double> differences(const std::vector<double>& q) const {
+        std::vector<double> dq(m_solid.faces.size());
+        for (std::size_t k = 0; k < dq.size(); ++k)
+            dq[k] = (m_hi[k] >= 0 ? q[std::size_t(m_hi[k])] : 0.0) - (m_lo[k] >= 0 ? q[std::size_t(m_lo[k])] : 0.0);
+        return dq;
+    }
+
+    /// y = L x.
+    void multiply(const std::vector<double>& x, std::vector<double>& y) const {
+        m_P.multiply(x, y);
+        std::vector<Vec<double, dim>> dv;
+        m_solid.node_impulses(differences(x), dv);
+        for (std::size_t k = 0; k < m_solid.faces.size(); ++k) {
+            const auto& f = m_solid.faces[k];
+            const double flux = f.share * m_solid.face_velocity(f, dv);  // A_s (J dv)_f
+            if (m_lo[k] >= 0) y[std::size_t(m_lo[k])] += flux;           // the upper face of lo
+            if (m_hi[k] >= 0) y[std::size_t(m_hi[k])] -= flux;
+        }
+    }
+
+    /// The preconditioner's matrix: the fluid term plus each solid face's own diagonal term.
+    PoissonSystem preconditioner_system() const {
+        PoissonSystem M = m_P;
+        for (std::size_t k = 0; k < m_solid.faces.size(); ++k) {
+            const double d = m_solid.diagonal(m_solid.faces[k]);
+            if (m_lo[k] >= 0) M.diag[std::size_t(m_lo[k])] += d;
+            if (m_hi[k] >= 0) M.diag[std::size_t(m_hi[k])] += d;
+        }
+        return M;
+    }
+
+    /// b_i = -sum_faces +-(A_f u_f + A_s (J v*)_f) over the fluid cells; share: A_f per face.
+    std::vector<double> right_hand_side(const std::array<std::vector<T>, dim>& share) const {
+        const std::size_t n = m_P.cell.size();
+        std::vector<double> b(n, 0.0);
+        for (std::size_t k = 0; k < n; ++k) {
+            const std::size_t i = std::size_t(m_P.cell[k]);
+            double flux = 0;  // out of the cell
+            for (int a = 0; a < dim; ++a) {
+                const std::int32_t up = m_mac.neighbour(i, a, 1);
+                const double s_up = up >= 0 ? double(share[a][std::size_t(up)]) : 1.0;
+                const double u_up = up >= 0 ? double(m_mac.u[a][std::size_t(up)]) : 0.0;
+                flux += s_up * u_up - double(share[a][i]) * double(m_mac.u[a][i]);
+            }
+            b[k] = -flux;
+        }
+        for (std::size_t k = 0; k < m_solid.faces.size(); ++k) {
+            const auto& f = m_solid.faces[k];
+            const double flux = f.share * m_solid.face_velocity(f, m_solid.velocity);
+            if (m_lo[k] >= 0) b[std::size_t(m_lo[k])] -= flux;
+            if (m_hi[k] >= 0) b[std::size_t(m_hi[k])] += flux;
+        }
+        return b;
+    }
+
+private:
+    const MacGrid<T, dim>& m_mac;
+    const PoissonSystem& m_P;
+    const SolidFaces<dim>& m_solid;
+    std::vector<std::int32_t> m_lo, m_hi;  ///< unknowns on either side of each solid face (-1: none)
+};
+
+/// Projects the fluid faces and the solid nodes together: afterwards the volume flux of every
+/// fluid cell vanishes to the tolerance. P: poisson_system(mac, surface, &share, &open); share:
+/// the fluid share A_f per face (0 on the faces next to a cell the solid fills). Writes
+/// mac.u on the fluid faces, mac.pressure [Pa], solid.velocity (the nodes after the impulses),
+/// and on the faces wholly the solid's its normal velocity.
+template <class T, int dim>
+SolveReport project_coupled(MacGrid<T, std::size_t(dim)>& mac, const PoissonSystem& P, const std::array<std::vector<T>, std::size_t(dim)>& share,
+                            SolidFaces<dim>& solid, T rho, T dt, double tolerance, int max_iterations,
+                            const std::vector<T>& surface) {
+    const CoupledSystem<T, dim> L(mac, P, solid);
+    std::vector<double> b = L.right_hand_side(share);
+    P.make_compatible(b);
+    double scale = max_fluid_face_speed(mac);
+    for (const auto& f : solid.faces) scale = std::max(scale, std::abs(solid.face_velocity(f, solid.velocity)));
+    const PoissonSystem M = L.preconditioner_system();
+    const std::vector<double> precon = mic0_factor(M);
+    std::vector<double> q;
+    const SolveReport rep = pcg([&](const std::vector<double>& s, std::vector<double>& y) { L.multiply(s, y); },
+                                [&](const std::vector<double>& r, std::vector<double>& z) { mic0_apply(M, precon, r, z); },
+                                b, q, tolerance, scale, max_iterations);
+    const auto du = pressure_face_change(mac, P, q, surface);
+    for (int a = 0; a < dim; ++a)
+        for (std::size_t i = 0; i < mac.size(); ++i) mac.u[a][i] += du[a][i];
+    std::vector<Vec<double, dim>> dv;
+    solid.node_impulses(L.differences(q), dv);
+    for (std::size_t n = 0; n < dv.size(); ++n) solid.velocity[n] += dv[n];
+    for (const auto& f : solid.faces)
+        if (mac.kind[f.axis][std::size_t(f.cell)] == FaceKind::wall)
+            mac.u[f.axis][std::size_t(f.cell)] = T(solid.face_velocity(f, solid.velocity));
+    const double to_pressure = double(rho) * double(mac.dx()) / double(dt);
+    for (std::size_t i = 0; i < mac.size(); ++i) {
+        const std::int32_t k = P.unknown[i];
+        mac.pressure[i] = k >= 0 ? T(q[std::size_t(k)] * to_pressure) : T(0);
+    }
+    return rep;
+}
+
+}  // namespace matpoint

@@ -1,0 +1,258 @@
+#pragma once
+/// Two-way coupling of projection fluids and MPM bodies: the MPM grid update runs first (explicit
+/// forces, walls, colliders), then the fluid's step, whose pressure solve takes the MPM grid nodes
+/// near the liquid as unknowns beside the fluid faces (grid_update/coupled_projection.h): the
+/// liquid's pressure pushes the nodes, the nodes' motion is the liquid's boundary condition, in
+/// one symmetric solve. Then MPM G2P reads the pushed nodes. Simulation::step_coupled orders it.
+///
+/// What the fluid sees of the bodies:
+///   - a MAC cell holding MPM particles and no fluid particle is solid; the faces between it and
+///     a fluid cell are wholly the solid's (A_s = 1);
+///   - other faces of fluid cells take the solid share A_s = the mean over the face's corner nodes
+///     of the solid volume fraction phi_n = sum_p V_p N_n(x_p) / dx^d (tent weights, V_p = J m / rho);
+///   - the nodes on the domain walls' band and inside colliders are held (no impulse);
+///   - slip bodies: the liquid slides along them (the velocities inside them are extrapolated
+///     from the liquid); no-slip bodies (`coupling.slip: false`, the default beside a viscous
+///     liquid): the faces inside them carry the body's velocity, in the viscosity solve (Dirichlet)
+///     and for the liquid's G2P.
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "matpoint/colliders/collider.h"
+#include "matpoint/grid/mac_grid.h"
+#include "matpoint/grid/sparse_grid.h"
+#include "matpoint/grid_update/coupled_projection.h"
+#include "matpoint/grid_update/grid_update.h"
+#include "matpoint/materials/material.h"
+#include "matpoint/particles/material_runs.h"
+#include "matpoint/particles/particle_set.h"
+
+namespace matpoint {
+
+/// Per MAC cell: whether an MPM body makes it solid, and whether that body is no-slip.
+enum class BodyCell : std::uint8_t { none, slip, no_slip };
+
+template <class T, int dim>
+struct MpmBodiesInFluid {
+    SparseGrid<T, dim>& grid;                 ///< the MPM grid after its grid update
+    const MaterialMask& mpm;                  ///< the MPM solver's materials
+    const std::vector<Material<T, dim>>& materials;
+    const Domain<T, dim>& domain;
+    const std::vector<Collider<dim>>& colliders;
+    double time;                              ///< the end of the step
+    const std::vector<char>& no_slip;         ///< per body
+
+    /// Air cells holding an MPM particle become solid (faces reclassified); per cell, the body kind.
+    std::vector<BodyCell> mark_solid_cells(MacGrid<T, dim>& mac, const ParticleSet<T, dim>& p) const {
+        std::vector<BodyCell> cells(mac.size(), BodyCell::none);
+        for (std::size_t i = 0; i < p.size(); ++i) {
+            if (!mpm.contains(p.material[i])) continue;
+            const std::int32_t c = mac.find(mac.cell_of(p.x[i]));
+            if (c < 0) continue;
+            BodyCell& b = cells[std::size_t(c)];
+            if (b == BodyCell::none && mac.label[std::size_t(c)] != CellLabel::air) continue;  // fluid or wall
+            mac.label[std::size_t(c)] = CellLabel::solid;
+            if (b != BodyCell::no_slip) b = no_slip[std::size_t(p.body[i])] ? BodyCell::no_slip : BodyCell::slip;
+        }
+        mac.classify_faces();
+        return cells;
+    }
+
+    /// Storage indices of the MPM nodes at the corners of the lower face of MAC cell i along a
+    /// (MAC cell g's lower corner is MPM node g + padding); -1 where inactive or without mass.
+    std::array<std::int64_t, SolidFaces<dim>::corners> face_nodes(const MacGrid<T, dim>& mac, std::size_t i, int a) const {
+        std::array<std::int64_t, SolidFaces<dim>::corners> nodes;
+        const IVec<dim> g = mac.coords(i) + IVec<dim>::Constant(SparseGrid<T, dim>::padding);
+        int k = 0;
+        for (int c = 0; c < (1 << dim); ++c) {
+            if ((c >> a) & 1) continue;
+            IVec<dim> node = g;
+            for (int b = 0; b < dim; ++b)
+                if ((c >> b) & 1) node[b] += 1;
+            const std::int64_t n = grid.node_index(node);
+            nodes[std::size_t(k++)] = n >= 0 && grid.mass()[std::size_t(n)] > T(0) ? n : -1;
+        }
+        return nodes;
+    }
+
+    /// The body's velocity component a on that face: the mass-weighted mean of its corner nodes
+    /// (false where none has mass).
+    bool face_velocity(const MacGrid<T, dim>& mac, std::size_t i, int a, T& u) const {
+        double m = 0, mv = 0;
+        for (std::int64_t n : face_nodes(mac, i, a))
+            if (n >= 0) m += double(grid.mass()[std::size_t(n)]), mv += double(grid.mass()[std::size_t(n)] * grid.velocity()[std::size_t(n)][a]);
+        if (!(m > 0)) return false;
+        u = T(mv / m);
+        return true;
+    }
+
+    /// The faces next to body cells take the body's velocity: the normal component on the faces
+    /// between a body cell and the liquid (all bodies), every component on the faces inside or on
+    /// a no-slip body. Per axis and face: whether it was set.
+    std::array<std::vector<char>, dim> set_body_velocities(MacGrid<T, dim>& mac, const std::vector<BodyCell>& cells) const {
+        std::array<std::vector<char>, dim> set;
+        for (int a = 0; a < dim; ++a) {
+            set[a].assign(mac.size(), 0);
+            for (std::size_t i = 0; i < mac.size(); ++i) {
+                const FaceKind k = mac.kind[a][i];
+                if (k != FaceKind::wall && k != FaceKind::inside) continue;
+                const std::int32_t lo = mac.neighbour(i, a, 0);
+                const BodyCell b_hi = cells[i], b_lo = lo >= 0 ? cells[std::size_t(lo)] : BodyCell::none;
+                const bool wall = k == FaceKind::wall && (b_hi != BodyCell::none || b_lo != BodyCell::none);
+                const bool sticks = b_hi == BodyCell::no_slip || b_lo == BodyCell::no_slip;
+                if ((wall || sticks) && face_velocity(mac, i, a, mac.u[a][i])) set[a][i] = 1;
+            }
+        }
+        return set;
+    }
+
+    /// The solid volume fraction per MPM node (storage order), from the MPM particles' volumes.
+    std::vector<double> node_fractions(const ParticleSet<T, dim>& p) const {
+        std::vector<double> phi(grid.node_count(), 0.0);
+        const double cell_volume = std::pow(double(grid.dx()), dim);
+        for (std::size_t i = 0; i < p.size(); ++i) {
+            if (!mpm.contains(p.material[i])) continue;
+            const double V = double(p.m[i]) * double(p.J[i]) / double(materials[std::size_t(p.material[i])].density);
+            const Vec<T, dim> q = grid.to_grid(p.x[i]);
+            IVec<dim> base;
+            Vec<double, dim> f;
+            for (int a = 0; a < dim; ++a) base[a] = int(std::floor(q[a])), f[a] = double(q[a]) - base[a];
+            for (int c = 0; c < (1 << dim); ++c) {
+                IVec<dim> node = base;
+                double w = V / cell_volume;
+                for (int a = 0; a < dim; ++a) {
+                    const int o = (c >> a) & 1;
+                    node[a] += o;
+                    w *= o ? f[a] : 1.0 - f[a];
+                }
+                const std::int64_t n = grid.node_index(node);
+                if (n >= 0) phi[std::size_t(n)] += w;
+            }
+        }
+        return phi;
+    }
+
+    /// Whether MPM node n is held: on the domain walls' band or inside a collider.
+    bool held(std::int64_t n, const WallNodes<T, dim>& walls) const {
+        const IVec<dim> g = grid.node_coords(std::size_t(n));
+        if (walls.contains(g)) return true;
+        const Vec<double, dim> x = grid.node_position(g).template cast<double>();
+        for (const Collider<dim>& c : colliders)
+            if (c.phi(x, time, nullptr) <= 0) return true;
+        return false;
+    }
+
+    /// The solid side of the coupled solve. liquid_u: the liquid's own face velocities after its
+    /// forces (mac.u before the bodies' velocities replaced them); share: the fluid share A_f per
+    /// face (1 where no solid); open: per cell, whether its pressure moves a free node.
+    SolidFaces<dim> solid_faces(const MacGrid<T, dim>& mac, const ParticleSet<T, dim>& p, const std::vector<BodyCell>& cells,
+                                T rho, const std::array<std::vector<T>, dim>& liquid_u,
+                                std::array<std::vector<T>, dim>& share, std::vector<char>& open) const {
+        SolidFaces<dim> S;
+        S.rho_dx_d = double(rho) * std::pow(double(mac.dx()), dim);
+        const std::vector<double> phi = node_fractions(p);
+        const WallNodes<T, dim> walls = wall_nodes(grid, domain);
+        std::vector<std::int32_t> local(grid.node_count(), -1);
+        for (int a = 0; a < dim; ++a) {
+            share[a].assign(mac.size(), T(1));
+            for (std::size_t i = 0; i < mac.size(); ++i) {
+                typename SolidFaces<dim>::Face f;
+                if (!coupled_face(mac, i, a, cells, phi, f.share)) continue;
+                const auto nodes = face_nodes(mac, i, a);
+                for (std::size_t c = 0; c < nodes.size(); ++c) {
+                    f.node[c] = nodes[c] < 0 ? -1 : local_node(S, local, nodes[c], walls);
+                    if (f.node[c] >= 0) f.mass += S.node_mass[std::size_t(f.node[c])][a];
+                }
+                if (!(f.mass > 0)) continue;
+                f.cell = std::int32_t(i), f.axis = a;
+                share[a][i] = T(1 - f.share);
+                S.faces.push_back(f);
+            }
+        }
+        carry_liquid(mac, liquid_u, S);
+        open.assign(mac.size(), 0);
+        for (const auto& f : S.faces) {
+            bool any_free = false;
+            for (std::int32_t n : f.node) any_free = any_free || (n >= 0 && S.node_free[std::size_t(n)]);
+            const std::int32_t lo = mac.neighbour(std::size_t(f.cell), f.axis, 0);
+            if (any_free && mac.label[std::size_t(f.cell)] == CellLabel::fluid) open[std::size_t(f.cell)] = 1;
+            if (any_free && lo >= 0 && mac.label[std::size_t(lo)] == CellLabel::fluid) open[std::size_t(lo)] = 1;
+        }
+        return S;
+    }
+
+    /// Writes the nodes' velocities after the solve back to the MPM grid.
+    void write_back(const SolidFaces<dim>& S) const {
+        for (std::size_t n = 0; n < S.node_index.size(); ++n)
+            grid.velocity()[std::size_t(S.node_index[n])] = S.velocity[n].template cast<T>();
+    }
+
+private:
+    /// The local index of MPM node n (storage index), added with its mass and velocity on first use.
+    std::int32_t local_node(SolidFaces<dim>& S, std::vector<std::int32_t>& local, std::int64_t n,
+                            const WallNodes<T, dim>& walls) const {
+        std::int32_t& l = local[std::size_t(n)];
+        if (l >= 0) return l;
+        l = std::int32_t(S.node_mass.size());
+        S.node_mass.push_back(Vec<double, dim>::Constant(double(grid.mass()[std::size_t(n)])));
+        S.node_free.push_back(!held(n, walls));
+        S.velocity.push_back(grid.velocity()[std::size_t(n)].template cast<double>());
+        S.node_index.push_back(n);
+        return l;
+    }
+
+    /// The liquid on the faces wholly the body's (between a fluid cell and a body cell) moves at
+    /// the body's normal velocity: its P2G mass m_f and momentum m_f u*_f join the face's corner
+    /// nodes along the face's axis, in shares m_n / S_f, and S_f is summed again. Without it the
+    /// liquid's weight on the half cell between the last pressure sample and the body would never
+    /// reach the body, which then floats half a cell high.
+    void carry_liquid(const MacGrid<T, dim>& mac, const std::array<std::vector<T>, dim>& liquid_u, SolidFaces<dim>& S) const {
+        std::vector<Vec<double, dim>> momentum(S.node_mass.size());
+        for (std::size_t n = 0; n < momentum.size(); ++n) momentum[n] = S.node_mass[n].cwiseProduct(S.velocity[n]);
+        std::vector<Vec<double, dim>> mass = S.node_mass;
+        for (const auto& f : S.faces) {
+            const std::size_t i = std::size_t(f.cell);
+            const double m_f = double(mac.weight[f.axis][i]);
+            if (mac.kind[f.axis][i] != FaceKind::wall || !(m_f > 0)) continue;
+            for (std::int32_t n : f.node) {
+                if (n < 0) continue;
+                const double dm = m_f * S.node_mass[std::size_t(n)][f.axis] / f.mass;
+                mass[std::size_t(n)][f.axis] += dm;
+                momentum[std::size_t(n)][f.axis] += dm * double(liquid_u[f.axis][i]);
+            }
+        }
+        S.node_mass = mass;
+        for (std::size_t n = 0; n < mass.size(); ++n) S.velocity[n] = momentum[n].cwiseQuotient(mass[n]);
+        for (auto& f : S.faces) {
+            f.mass = 0;
+            for (std::int32_t n : f.node)
+                if (n >= 0) f.mass += S.node_mass[std::size_t(n)][f.axis];
+        }
+    }
+
+    /// Whether the lower face of cell i along a has a solid share, and that share A_s: faces of a
+    /// fluid cell not on a domain wall or collider; 1 next to a body cell, else the corners' mean phi.
+    bool coupled_face(const MacGrid<T, dim>& mac, std::size_t i, int a, const std::vector<BodyCell>& cells,
+                      const std::vector<double>& phi, double& A) const {
+        const std::int32_t lo = mac.neighbour(i, a, 0);
+        if (lo < 0) return false;
+        const std::size_t j = std::size_t(lo);
+        const CellLabel l_hi = mac.label[i], l_lo = mac.label[j];
+        if (l_hi != CellLabel::fluid && l_lo != CellLabel::fluid) return false;
+        if ((l_hi == CellLabel::solid && cells[i] == BodyCell::none) || (l_lo == CellLabel::solid && cells[j] == BodyCell::none))
+            return false;  // a domain wall or a collider
+        if (cells[i] != BodyCell::none || cells[j] != BodyCell::none) {
+            A = 1;
+            return true;
+        }
+        double sum = 0;
+        for (std::int64_t n : face_nodes(mac, i, a))
+            if (n >= 0) sum += phi[std::size_t(n)];
+        A = std::min(1.0, sum / SolidFaces<dim>::corners);
+        return A > 1e-6;
+    }
+};
+
+}  // namespace matpoint
