@@ -7,22 +7,26 @@
 ///
 /// The unknowns are q = dt p / (rho_f dx) on the fluid cells (pressure_projection.h). A face f of
 /// area dx^(d-1), normal e_a, splits into a fluid share A_f and a solid share A_s = 1 - A_f. The
-/// solid's normal velocity on it is the mass-weighted mean of its 2^(d-1) corner nodes,
-/// (J v)_f = sum_n m_n v_n,a / S_f, S_f = sum_n m_n (the MPM nodes are the MAC cell corners).
-/// Minimising the kinetic energy of fluid faces (mass rho_f dx^d A_f) and solid nodes (m_n) under
-/// the constraint, per fluid cell, that the volume flux sum_faces +-(A_f u_f + A_s (J v)_f) vanish,
-/// gives the impulses
-///   fluid face:  u_f -= q_hi - q_lo                                (the plain projection),
-///   solid node:  v_n,a -= rho_f dx^d sum_{f ∋ n, axis a} A_s,f (q_hi - q_lo)_f / S_f,
+/// solid's normal velocity on it is the mean of its 2^(d-1) corner nodes weighted by the body's
+/// mass, (J v)_f = sum_n m_n v_n,a / S_f, S_f = sum_n m_n (the MPM nodes are the MAC cell corners).
+/// Minimising the kinetic energy of fluid faces (mass rho_f dx^d A_f) and solid nodes (M_n) under
+/// the constraint, per fluid cell, that the volume flux sum_faces +-(A_f u_f + A_s (J v)_f)
+/// vanish, gives the impulses
+///   fluid face:  u_f -= q_hi - q_lo                      (the plain projection),
+///   solid node:  v_n,a -= rho_f dx^d sum_{f ∋ n, axis a} A_s,f (q_hi - q_lo)_f (m_n / S_f) / M_n,a,
 /// and, eliminating the velocities, the system L q = b with
 ///   L = G^T A_f G + rho_f dx^d G^T A_s J M^-1 J^T A_s G,   b_i = -sum_faces +-(A_f u*_f + A_s (J v*)_f),
-/// G the cell-to-face difference, M the node masses. Both terms are symmetric positive
-/// semidefinite, and L is definite on every group of fluid cells that touches air or a free solid.
-/// The pressure force on the solid is the force the fluid feels with the sign turned, face by
-/// face (J^T's weights sum to one), so the sum of fluid and solid momentum changes only by the
-/// pressure at air and at fixed walls. Nodes held by a domain wall or a collider take no
-/// impulse (M^-1 = 0 there: the wall takes it). On a free-surface face the fluid term uses the
-/// ghost-fluid distance theta and the solid term theta = 1, which keeps L symmetric.
+/// G the cell-to-face difference, M the node masses (the body's, plus the liquid they carry along
+/// the axis). Both terms are symmetric positive semidefinite, and L is definite on every group of
+/// fluid cells that touches air or a free solid. The pressure force on the solid is the force the
+/// fluid feels with the sign turned, face by face (J^T's weights sum to one), so the solve keeps
+/// the momentum of fluid faces and nodes (to round-off; only the pressure at air and at fixed
+/// walls changes it). The particles' total drifts where the liquid's P2G mass on a face differs
+/// from rho_f dx^d A_f (partly filled faces); weighting the faces by their P2G masses instead
+/// makes it exact but stirs a still tank (0.3 m/s beside a floating block, measured), so the
+/// volume weights stay. Nodes held by a domain wall or a collider take no impulse (M^-1 = 0
+/// there: the wall takes it). On a free-surface face the fluid term uses the ghost-fluid
+/// distance theta and the solid term theta = 1, which keeps L symmetric.
 ///
 /// Solved by PCG with MIC(0) of the fluid term plus the solid term's diagonal face by face.
 #include <algorithm>
@@ -45,13 +49,14 @@ struct SolidFaces {
         std::int32_t cell = -1;  ///< the MAC cell whose lower face (along axis) it is
         int axis = 0;
         double share = 0;        ///< A_s in (0, 1]
-        double mass = 0;         ///< S_f: the mass of its corner nodes along axis [kg]
+        double mass = 0;         ///< S_f: the body's mass at its corner nodes [kg]
         std::array<std::int32_t, corners> node{};  ///< local node index, -1: no node with mass
     };
     std::vector<Face> faces;
-    /// Per axis [kg]: the body's mass, plus the liquid on the faces of that axis that the body
-    /// carries (a face wholly the solid's moves the liquid beside it at the body's normal
-    /// velocity: its liquid mass and momentum join the corner nodes, two_way_coupling.h).
+    std::vector<double> body_mass;  ///< m_n: the body's mass at the node [kg] (J's weights)
+    /// M_n,a [kg]: the body's mass, plus the liquid on the faces of axis a that the node carries (a
+    /// face wholly the solid's moves the liquid beside it at the body's normal velocity: its
+    /// liquid mass and momentum join the corner nodes in J's shares, two_way_coupling.h).
     std::vector<Vec<double, dim>> node_mass;
     std::vector<char> node_free;              ///< takes the pressure impulse (not held by a wall or collider)
     std::vector<Vec<double, dim>> velocity;   ///< node velocities v* before the solve, then after [m/s]
@@ -62,7 +67,7 @@ struct SolidFaces {
     double face_velocity(const Face& f, const std::vector<Vec<double, dim>>& v) const {
         double s = 0;
         for (std::int32_t n : f.node)
-            if (n >= 0) s += node_mass[std::size_t(n)][f.axis] * v[std::size_t(n)][f.axis];
+            if (n >= 0) s += body_mass[std::size_t(n)] * v[std::size_t(n)][f.axis];
         return s / f.mass;
     }
 
@@ -73,15 +78,17 @@ struct SolidFaces {
             const Face& f = faces[k];
             const double g = rho_dx_d * f.share * dq[k] / f.mass;
             for (std::int32_t n : f.node)
-                if (n >= 0 && node_free[std::size_t(n)]) dv[std::size_t(n)][f.axis] -= g;
+                if (n >= 0 && node_free[std::size_t(n)])
+                    dv[std::size_t(n)][f.axis] -= g * body_mass[std::size_t(n)] / node_mass[std::size_t(n)][f.axis];
         }
     }
 
-    /// sum_f K_ff A_s^2 rho_f dx^d for one face: its own term of L's diagonal.
+    /// rho_f dx^d A_s^2 (J M^-1 J^T)_ff for one face: its own term of L's diagonal.
     double diagonal(const Face& f) const {
         double k = 0;
         for (std::int32_t n : f.node)
-            if (n >= 0 && node_free[std::size_t(n)]) k += node_mass[std::size_t(n)][f.axis];
+            if (n >= 0 && node_free[std::size_t(n)])
+                k += body_mass[std::size_t(n)] * body_mass[std::size_t(n)] / node_mass[std::size_t(n)][f.axis];
         return rho_dx_d * f.share * f.share * k / (f.mass * f.mass);
     }
 };
@@ -167,11 +174,11 @@ private:
 
 /// Projects the fluid faces and the solid nodes together: afterwards the volume flux of every
 /// fluid cell vanishes to the tolerance. P: poisson_system(mac, surface, &share, &open); share:
-/// the fluid share A_f per face (0 on the faces next to a cell the solid fills). Writes
+/// A_f per face (0 on the faces next to a cell the solid fills). Writes
 /// mac.u on the fluid faces, mac.pressure [Pa], solid.velocity (the nodes after the impulses),
 /// and on the faces wholly the solid's its normal velocity.
 template <class T, int dim>
-SolveReport project_coupled(MacGrid<T, std::size_t(dim)>& mac, const PoissonSystem& P, const std::array<std::vector<T>, std::size_t(dim)>& share,
+SolveReport project_coupled(MacGrid<T, dim>& mac, const PoissonSystem& P, const std::array<std::vector<T>, std::size_t(dim)>& share,
                             SolidFaces<dim>& solid, T rho, T dt, double tolerance, int max_iterations,
                             const std::vector<T>& surface) {
     const CoupledSystem<T, dim> L(mac, P, solid);
@@ -192,7 +199,7 @@ SolveReport project_coupled(MacGrid<T, std::size_t(dim)>& mac, const PoissonSyst
     solid.node_impulses(L.differences(q), dv);
     for (std::size_t n = 0; n < dv.size(); ++n) solid.velocity[n] += dv[n];
     for (const auto& f : solid.faces)
-        if (mac.kind[f.axis][std::size_t(f.cell)] == FaceKind::wall)
+        if (mac.kind[f.axis][std::size_t(f.cell)] != FaceKind::fluid)
             mac.u[f.axis][std::size_t(f.cell)] = T(solid.face_velocity(f, solid.velocity));
     const double to_pressure = double(rho) * double(mac.dx()) / double(dt);
     for (std::size_t i = 0; i < mac.size(); ++i) {

@@ -147,6 +147,7 @@ private:
                 set_boundary_velocities<Kernel>(c, dt, bodies);
                 apply_forces(dt, stats, bodies);
                 correction = project(c.particles, dt, stats, bodies);
+                if (bodies.coupled) keep_liquid_velocities(bodies);
                 extrapolate<Kernel>(false, bodies.held);
             }
             {
@@ -202,13 +203,33 @@ private:
     /// are extended into the faces no particle reached.
     template <class Kernel>
     void set_boundary_velocities(StepContext<T, dim>& c, T dt, Bodies& bodies) {
+        if (bodies.coupled) bodies.liquid_u = m_mac.u;  // the P2G velocities
         set_wall_velocities(m_mac, c.colliders, double(c.time) + double(dt));
         if (bodies.walls) bodies.walls->set_wall_velocities(m_mac, bodies.wall_cells);
-        if (bodies.coupled) {
-            bodies.liquid_u = m_mac.u;
-            bodies.held = bodies.coupled->set_body_velocities(m_mac, bodies.cells);
-        }
+        if (bodies.coupled) bodies.held = bodies.coupled->set_body_velocities(m_mac, bodies.cells);
         extrapolate<Kernel>(true, bodies.held);
+    }
+
+    /// Two-way coupling: the faces that hold liquid (P2G mass) but no pressure unknown on either
+    /// side (air faces above the surface, faces between a body and an air cell, faces inside a
+    /// slip body that the liquid's kernel reaches) keep the liquid's own velocity plus gravity
+    /// instead of the body's or an extrapolated one, so that the G2P gives the particles back
+    /// exactly the momentum the P2G and the solve left on the faces. They join the known faces.
+    void keep_liquid_velocities(Bodies& bodies) {
+        for (int a = 0; a < dim; ++a)
+            for (std::size_t i = 0; i < m_mac.size(); ++i) {
+                if (!(m_mac.weight[a][i] > T(0))) continue;
+                const std::int32_t lo = m_mac.neighbour(i, a, 0);
+                const CellLabel l_hi = m_mac.label[i], l_lo = lo >= 0 ? m_mac.label[std::size_t(lo)] : CellLabel::solid;
+                if (l_hi == CellLabel::fluid || l_lo == CellLabel::fluid) continue;  // solved
+                const BodyCell b_hi = bodies.cells[i], b_lo = lo >= 0 ? bodies.cells[std::size_t(lo)] : BodyCell::none;
+                const bool wall = (l_hi == CellLabel::solid && b_hi == BodyCell::none) ||
+                                  (l_lo == CellLabel::solid && b_lo == BodyCell::none);  // domain wall or collider
+                const bool inside = m_mac.kind[a][i] == FaceKind::inside;
+                if (wall || inside) continue;  // walls; the body carries the liquid inside it
+                m_mac.u[a][i] = bodies.liquid_u[a][i];
+                bodies.held[a][i] = 1;
+            }
     }
 
     /// FLIP's copy of the transferred velocities, gravity, and the implicit viscosity.

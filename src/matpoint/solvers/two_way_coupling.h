@@ -89,8 +89,9 @@ struct MpmBodiesInFluid {
     }
 
     /// The faces next to body cells take the body's velocity: the normal component on the faces
-    /// between a body cell and the liquid (all bodies), every component on the faces inside or on
-    /// a no-slip body. Per axis and face: whether it was set.
+    /// between a body cell and the liquid (all bodies), the component along the face's axis on
+    /// the faces inside a body that hold liquid (it moves with the body: carry_liquid), every
+    /// component on the faces inside or on a no-slip body. Per axis and face: whether it was set.
     std::array<std::vector<char>, dim> set_body_velocities(MacGrid<T, dim>& mac, const std::vector<BodyCell>& cells) const {
         std::array<std::vector<char>, dim> set;
         for (int a = 0; a < dim; ++a) {
@@ -100,9 +101,11 @@ struct MpmBodiesInFluid {
                 if (k != FaceKind::wall && k != FaceKind::inside) continue;
                 const std::int32_t lo = mac.neighbour(i, a, 0);
                 const BodyCell b_hi = cells[i], b_lo = lo >= 0 ? cells[std::size_t(lo)] : BodyCell::none;
-                const bool wall = k == FaceKind::wall && (b_hi != BodyCell::none || b_lo != BodyCell::none);
+                const bool body = b_hi != BodyCell::none || b_lo != BodyCell::none;
+                const bool wall = k == FaceKind::wall && body;
                 const bool sticks = b_hi == BodyCell::no_slip || b_lo == BodyCell::no_slip;
-                if ((wall || sticks) && face_velocity(mac, i, a, mac.u[a][i])) set[a][i] = 1;
+                const bool carried = k == FaceKind::inside && body && mac.weight[a][i] > T(0);
+                if ((wall || sticks || carried) && face_velocity(mac, i, a, mac.u[a][i])) set[a][i] = 1;
             }
         }
         return set;
@@ -163,7 +166,7 @@ struct MpmBodiesInFluid {
                 const auto nodes = face_nodes(mac, i, a);
                 for (std::size_t c = 0; c < nodes.size(); ++c) {
                     f.node[c] = nodes[c] < 0 ? -1 : local_node(S, local, nodes[c], walls);
-                    if (f.node[c] >= 0) f.mass += S.node_mass[std::size_t(f.node[c])][a];
+                    if (f.node[c] >= 0) f.mass += S.body_mass[std::size_t(f.node[c])];
                 }
                 if (!(f.mass > 0)) continue;
                 f.cell = std::int32_t(i), f.axis = a;
@@ -196,16 +199,19 @@ private:
         std::int32_t& l = local[std::size_t(n)];
         if (l >= 0) return l;
         l = std::int32_t(S.node_mass.size());
-        S.node_mass.push_back(Vec<double, dim>::Constant(double(grid.mass()[std::size_t(n)])));
+        S.body_mass.push_back(double(grid.mass()[std::size_t(n)]));
+        S.node_mass.push_back(Vec<double, dim>::Constant(S.body_mass.back()));
         S.node_free.push_back(!held(n, walls));
         S.velocity.push_back(grid.velocity()[std::size_t(n)].template cast<double>());
         S.node_index.push_back(n);
         return l;
     }
 
-    /// The liquid on the faces wholly the body's (between a fluid cell and a body cell) moves at
-    /// the body's normal velocity: its P2G mass m_f and momentum m_f u*_f join the face's corner
-    /// nodes along the face's axis, in shares m_n / S_f, and S_f is summed again. Without it the
+    /// The liquid on the faces wholly the body's (between a fluid cell and a body cell, or inside
+    /// the body where the liquid's kernel reaches) moves at the body's velocity along the face's
+    /// axis: its P2G mass m_f and momentum m_f u*_f join the face's corner
+    /// nodes along the face's axis in J's shares m_n / S_f, so that the liquid's G2P from the face,
+    /// m_f (J v)_f, takes back exactly what the nodes carry (momentum is kept). Without it the
     /// liquid's weight on the half cell between the last pressure sample and the body would never
     /// reach the body, which then floats half a cell high.
     void carry_liquid(const MacGrid<T, dim>& mac, const std::array<std::vector<T>, dim>& liquid_u, SolidFaces<dim>& S) const {
@@ -215,31 +221,33 @@ private:
         for (const auto& f : S.faces) {
             const std::size_t i = std::size_t(f.cell);
             const double m_f = double(mac.weight[f.axis][i]);
-            if (mac.kind[f.axis][i] != FaceKind::wall || !(m_f > 0)) continue;
+            const FaceKind k = mac.kind[f.axis][i];
+            if ((k != FaceKind::wall && k != FaceKind::inside) || !(m_f > 0)) continue;
             for (std::int32_t n : f.node) {
                 if (n < 0) continue;
-                const double dm = m_f * S.node_mass[std::size_t(n)][f.axis] / f.mass;
+                const double dm = m_f * S.body_mass[std::size_t(n)] / f.mass;
                 mass[std::size_t(n)][f.axis] += dm;
                 momentum[std::size_t(n)][f.axis] += dm * double(liquid_u[f.axis][i]);
             }
         }
         S.node_mass = mass;
         for (std::size_t n = 0; n < mass.size(); ++n) S.velocity[n] = momentum[n].cwiseQuotient(mass[n]);
-        for (auto& f : S.faces) {
-            f.mass = 0;
-            for (std::int32_t n : f.node)
-                if (n >= 0) f.mass += S.node_mass[std::size_t(n)][f.axis];
-        }
     }
 
     /// Whether the lower face of cell i along a has a solid share, and that share A_s: faces of a
-    /// fluid cell not on a domain wall or collider; 1 next to a body cell, else the corners' mean phi.
+    /// fluid cell not on a domain wall or collider (1 next to a body cell, else the corners' mean
+    /// phi), and faces inside a body that hold liquid (1: the body carries that liquid).
     bool coupled_face(const MacGrid<T, dim>& mac, std::size_t i, int a, const std::vector<BodyCell>& cells,
                       const std::vector<double>& phi, double& A) const {
         const std::int32_t lo = mac.neighbour(i, a, 0);
         if (lo < 0) return false;
         const std::size_t j = std::size_t(lo);
         const CellLabel l_hi = mac.label[i], l_lo = mac.label[j];
+        if (mac.kind[a][i] == FaceKind::inside && mac.weight[a][i] > T(0) &&
+            (cells[i] != BodyCell::none || cells[j] != BodyCell::none)) {
+            A = 1;
+            return true;
+        }
         if (l_hi != CellLabel::fluid && l_lo != CellLabel::fluid) return false;
         if ((l_hi == CellLabel::solid && cells[i] == BodyCell::none) || (l_lo == CellLabel::solid && cells[j] == BodyCell::none))
             return false;  // a domain wall or a collider
