@@ -18,6 +18,7 @@ add_executable(matpoint_tests
   step/test_simulation.cpp
   step/test_projection.cpp
   step/test_failure_modes.cpp
+  step/test_coupling.cpp
   scene/test_scene_loader.cpp
   geometry/test_mesh.cpp
   colliders/test_collider.cpp

@@ -1,0 +1,157 @@
+// Two-way coupling of projection liquids and MPM bodies (solvers/two_way_coupling.h,
+// grid_update/coupled_projection.h): Archimedes' principle on floating blocks, the energy budget,
+// liquid shut in by a body, thread-count determinism, and the one-way key.
+#include <catch2/catch.hpp>
+#include <tbb/global_control.h>
+
+#include <cmath>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "matpoint/core/errors.h"
+#include "matpoint/scene/scene_loader.h"
+
+using namespace matpoint;
+using nlohmann::json;
+
+namespace {
+
+/// A 2D tank 1 m wide, water 0.5 m deep, and a 0.2 m neo-Hookean block whose bottom is at
+/// `bottom`. The water is written as the whole tank: the loader drops its samples inside the block.
+json tank_with_block(double density, double bottom, double E, double nu, double dx = 0.02) {
+    return {{"dim", 2},
+            {"domain", {{"min", {0, 0}}, {"max", {1.0, 0.8}}, {"boundary", "slip"}}},
+            {"dx", dx},
+            {"gravity", {0, -9.81}},
+            {"end_time", 1.0},
+            {"solver", {{"cfl", 0.5}, {"dt_max", 1e-2}}},
+            {"bodies",
+             {{{"name", "water"},
+               {"material", {{"model", "incompressible_fluid"}, {"density", 1000}}},
+               {"particles_per_cell", 4},
+               {"shape", {{"type", "box"}, {"min", {0, 0}}, {"max", {1.0, 0.5}}}}},
+              {{"name", "block"},
+               {"material", {{"model", "neo_hookean"}, {"density", density}, {"youngs_modulus", E}, {"poisson_ratio", nu}}},
+               {"particles_per_cell", 4},
+               {"shape", {{"type", "box"}, {"min", {0.4, bottom}}, {"max", {0.6, bottom + 0.2}}}}}}}};
+}
+
+Simulation<double, 2>& sim_of(AnyScene& any) { return *std::get<LoadedScene<2>>(any).sim; }
+
+/// The block's draft (water level far from it - its lowest point) over its height: particles
+/// are dx/2 apart, so the body's edges lie dx/4 beyond the outermost ones.
+double draft_ratio(const Simulation<double, 2>& sim, double dx) {
+    const auto& p = sim.particles();
+    double bottom = 1, level_sum = 0;
+    int columns = 0;
+    for (int c = 0; c < 50; ++c) {
+        const double x0 = c * dx;
+        if (x0 > 0.2 - 1e-9 && x0 < 0.8 - 1e-9) continue;  // away from the block
+        double top = 0;
+        for (std::size_t i = 0; i < p.size(); ++i)
+            if (p.body[i] == 0 && p.x[i][0] >= x0 && p.x[i][0] < x0 + dx) top = std::max(top, p.x[i][1]);
+        level_sum += top + dx / 4, ++columns;
+    }
+    for (std::size_t i = 0; i < p.size(); ++i)
+        if (p.body[i] == 1) bottom = std::min(bottom, p.x[i][1] - dx / 4);
+    return (level_sum / columns - bottom) / 0.2;
+}
+
+}  // namespace
+
+TEST_CASE("coupling: floating blocks of density ratio 0.25, 0.5, 0.75 float at draft / height = ratio within 5% "
+          "(Archimedes)",
+          "[long][coupling][2d]") {
+    // Each starts at its floating depth at rest; the draft is averaged over 0.5 .. 1 s (the
+    // start's small heave, 0.6 s period, averages out). Before the coupling the blocks fell
+    // through the water at g; with the pressure sampled half a cell from the body and no
+    // carried liquid they floated half a cell high (0.45 for 0.5 at dx = H/10).
+    for (double ratio : {0.25, 0.5, 0.75}) {
+        // A soft block (E = 20 kPa, nu = 0.3) keeps the step large; a floating block feels at most
+        // rho g draft = 1.5 kPa, so its volume changes by under 5% at the bottom, 2% on average.
+        AnyScene any = load_scene_json(tank_with_block(1000 * ratio, 0.5 - ratio * 0.2, 2e4, 0.3), "floating.json");
+        Simulation<double, 2>& sim = sim_of(any);
+        REQUIRE(sim.sequence() == StepSequence::coupled);
+        double mean = 0;
+        for (int k = 0; k <= 10; ++k) {
+            sim.advance_to(0.5 + 0.05 * k);
+            mean += draft_ratio(sim, 0.02) / 11;
+        }
+        std::cout << "floating block, density ratio " << ratio << ": draft / height " << mean << "\n";
+        CHECK(mean == Approx(ratio).epsilon(0.05));
+    }
+}
+
+TEST_CASE("coupling: the energy check holds for a coupled scene and catches a provoked blow-up", "[coupling][2d]") {
+    // A block dropped 5 cm onto the water: the splash stays inside the budget (start energy plus
+    // nothing: the coupled solve removes energy, never adds it).
+    {
+        AnyScene any = load_scene_json(tank_with_block(500, 0.45, 2e5, 0.4), "drop.json");
+        Simulation<double, 2>& sim = sim_of(any);
+        REQUIRE(sim.energy_budget().active);
+        CHECK_NOTHROW(sim.advance_to(0.3));
+    }
+    // A step 40x over the block's stable one (solver.dt): the explicit elastic update blows up,
+    // and a check (energy, or a particle's state) stops the run.
+    {
+        json scene = tank_with_block(500, 0.45, 2e5, 0.4);
+        scene["solver"]["dt"] = 0.02;
+        AnyScene any = load_scene_json(scene, "blowup.json");
+        CHECK_THROWS_AS(sim_of(any).advance_to(1.0), SimulationError);
+    }
+}
+
+TEST_CASE("coupling: liquid shut in under a heavy body that spans the tank keeps a finite pressure and its volume",
+          "[coupling][2d]") {
+    // A 0.1 m puddle under a 3000 kg/m^3 slab wall to wall: no free surface reaches the liquid,
+    // its pressure group is kept definite by the movable slab; the slab settles on the
+    // incompressible puddle instead of falling through it.
+    json scene = tank_with_block(3000, 0.1, 2e5, 0.4);
+    scene["domain"]["max"] = {0.4, 0.4};
+    scene["bodies"][0]["shape"]["max"] = {0.4, 0.1};
+    scene["bodies"][1]["shape"] = {{"type", "box"}, {"min", {0.0, 0.1}}, {"max", {0.4, 0.2}}};
+    AnyScene any = load_scene_json(scene, "piston.json");
+    Simulation<double, 2>& sim = sim_of(any);
+    const double V0 = sim.fluid_volume();
+    REQUIRE_NOTHROW(sim.advance_to(0.5));
+    double lowest = 1;
+    for (std::size_t i = 0; i < sim.particles().size(); ++i) {
+        CHECK(std::isfinite(sim.particles().v[i][1]));
+        if (sim.particles().body[i] == 1) lowest = std::min(lowest, sim.particles().x[i][1]);
+    }
+    std::cout << "slab on a puddle: fluid volume " << sim.fluid_volume() / V0 << " of the start, slab bottom at " << lowest
+              << " m\n";
+    CHECK(sim.fluid_volume() / V0 == Approx(1).margin(0.01));
+    CHECK(lowest > 0.09);  // still on the puddle (bottom particles start at 0.105)
+}
+
+TEST_CASE("coupling: bitwise identical particles for 1, 2 and 8 threads", "[coupling][2d]") {
+    auto run = [](int threads) {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, threads);
+        AnyScene any = load_scene_json(tank_with_block(500, 0.45, 2e5, 0.4), "threads.json");
+        Simulation<double, 2>& sim = sim_of(any);
+        sim.advance_to(0.05);
+        return sim.particles();
+    };
+    const auto one = run(1), two = run(2), eight = run(8);
+    REQUIRE(one.size() == two.size());
+    REQUIRE(one.size() == eight.size());
+    bool same = true;
+    for (std::size_t i = 0; i < one.size(); ++i)
+        same = same && one.x[i] == two.x[i] && one.v[i] == two.v[i] && one.x[i] == eight.x[i] && one.v[i] == eight.v[i];
+    CHECK(same);
+}
+
+TEST_CASE("coupling: solver.coupling one_way keeps the bodies as walls the liquid does not push", "[coupling][2d]") {
+    json scene = tank_with_block(500, 0.4, 2e5, 0.4);
+    scene["solver"]["coupling"] = "one_way";
+    AnyScene any = load_scene_json(scene, "one_way.json");
+    Simulation<double, 2>& sim = sim_of(any);
+    CHECK(sim.sequence() == StepSequence::mpm_then_projection);
+    sim.advance_to(0.05);
+    // No buoyancy: the block falls freely, v = -g t, within 5% (the fluid does not push it).
+    double v = 0, m = 0;
+    for (std::size_t i = 0; i < sim.particles().size(); ++i)
+        if (sim.particles().body[i] == 1) v += sim.particles().m[i] * sim.particles().v[i][1], m += sim.particles().m[i];
+    CHECK(v / m == Approx(-9.81 * 0.05).epsilon(0.05));
+}
