@@ -140,7 +140,12 @@ inline void pin_closed_groups(PoissonSystem& P, const std::vector<char>& open) {
         P.closed.push_back(pin);
     }
     std::vector<char> is_pin(n, 0);
-    for (std::int32_t k : P.closed) is_pin[std::size_t(k)] = 1;
+    for (std::int32_t k : P.closed) {
+        is_pin[std::size_t(k)] = 1;
+        // A fluid cell with no face open to the liquid (shut in by a body's cells) is a group of
+        // its own with diagonal 0: 1 keeps the pinned row q = 0 (a zero pivot made MIC(0) 1/0).
+        if (!(P.diag[std::size_t(k)] > 0)) P.diag[std::size_t(k)] = 1;
+    }
     if (!P.closed.empty())
         for (std::size_t k = 0; k < n; ++k)
             for (std::size_t m = 0; m < W; ++m) {
