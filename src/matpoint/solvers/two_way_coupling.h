@@ -3,7 +3,7 @@
 /// forces, walls, colliders), then the fluid's step, whose pressure solve takes the MPM grid nodes
 /// near the liquid as unknowns beside the fluid faces (grid_update/coupled_projection.h): the
 /// liquid's pressure pushes the nodes, the nodes' motion is the liquid's boundary condition, in
-/// one symmetric solve. Then MPM G2P reads the pushed nodes. Simulation::step_coupled orders it.
+/// one symmetric solve. Then MPM G2P reads the pushed nodes. Simulation::step_mixed orders it.
 ///
 /// What the fluid sees of the bodies:
 ///   - a MAC cell holding MPM particles and no fluid particle is solid; the faces between it and
@@ -11,10 +11,12 @@
 ///   - other faces of fluid cells take the solid share A_s = the mean over the face's corner nodes
 ///     of the solid volume fraction phi_n = sum_p V_p N_n(x_p) / dx^d (tent weights, V_p = J m / rho);
 ///   - the nodes on the domain walls' band and inside colliders are held (no impulse);
-///   - slip bodies: the liquid slides along them (the velocities inside them are extrapolated
-///     from the liquid); no-slip bodies (`coupling.slip: false`, the default beside a viscous
-///     liquid): the faces inside them carry the body's velocity, in the viscosity solve (Dirichlet)
-///     and for the liquid's G2P.
+///   - the liquid on the faces wholly the body's, and the liquid the kernel puts on faces inside
+///     the body, moves with the body's nodes along that axis (carry_liquid);
+///   - slip bodies: the liquid slides along them (faces inside them without liquid take
+///     velocities extrapolated from the liquid); no-slip bodies (`coupling.slip: false`, the
+///     default beside a viscous liquid): the faces inside them carry the body's velocity, in the
+///     viscosity solve (Dirichlet) and for the liquid's G2P.
 #include <array>
 #include <cmath>
 #include <cstdint>
