@@ -188,10 +188,11 @@ struct MpmBodiesInFluid {
         return S;
     }
 
-    /// Writes the nodes' velocities after the solve back to the MPM grid.
+    /// Writes the free nodes' velocities after the solve back to the MPM grid. A held node keeps
+    /// its wall or collider velocity: the liquid it carried and its impulse go to the wall.
     void write_back(const SolidFaces<dim>& S) const {
         for (std::size_t n = 0; n < S.node_index.size(); ++n)
-            grid.velocity()[std::size_t(S.node_index[n])] = S.velocity[n].template cast<T>();
+            if (S.node_free[n]) grid.velocity()[std::size_t(S.node_index[n])] = S.velocity[n].template cast<T>();
     }
 
 private:
