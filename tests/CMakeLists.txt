@@ -11,6 +11,8 @@ add_executable(matpoint_tests
   particles/test_material_runs.cpp
   p2g/test_particles_to_grid.cpp
   p2g/test_transfer_paths.cpp
+  p2g/test_particles_to_mac.cpp
+  grid_update/test_multigrid.cpp
   grid_update/test_pressure_projection.cpp
   grid_update/test_viscosity.cpp
   g2p/test_grid_to_particles.cpp

@@ -109,12 +109,12 @@ TEST_CASE("poisson: a closed box of fluid has the constant null space: pinned an
     CHECK(std::abs(sum - (3.5 - b0[std::size_t(pin)])) < 1e-12);
 }
 
-TEST_CASE("MIC(0)-preconditioned CG matches a dense LDL^T solve on irregular fluid regions, and stops at "
-          "its limit with converged = false",
+TEST_CASE("CG with MIC(0) and with multigrid matches a dense LDL^T solve on irregular fluid regions, and stops "
+          "at its limit with converged = false",
           "[grid_update][projection][2d][3d]") {
     std::mt19937 rng(11);
     std::uniform_real_distribution<double> u(-1, 1);
-    auto check = [&](auto dim_tag) {
+    auto check = [&](auto dim_tag, PressurePreconditioner kind) {
         constexpr int dim = decltype(dim_tag)::value;
         const IVec<dim> cells = IVec<dim>::Constant(dim == 2 ? 12 : 6);
         std::vector<IVec<dim>> fluid;
@@ -131,19 +131,21 @@ TEST_CASE("MIC(0)-preconditioned CG matches a dense LDL^T solve on irregular flu
         for (double& e : b) e = u(rng);
         P.make_compatible(b);
         std::vector<double> x;
-        const SolveReport r = solve_poisson(P, b, x, 1e-13, 1.0, 1000);
-        INFO("dim " << dim << ", " << n << " unknowns, " << r.iterations << " iterations");
+        const SolveReport r = solve_poisson(mac, P, kind, b, x, 1e-13, 1.0, 1000);
+        INFO("dim " << dim << ", " << to_string(kind) << ", " << n << " unknowns, " << r.iterations << " iterations");
         CHECK(r.converged);
         const Eigen::MatrixXd A = dense(P);
         const Eigen::VectorXd xd = A.ldlt().solve(Eigen::Map<const Eigen::VectorXd>(b.data(), Eigen::Index(n)));
         CHECK((Eigen::Map<const Eigen::VectorXd>(x.data(), Eigen::Index(n)) - xd).norm() < 1e-10 * xd.norm());
-        // MIC(0) pays: far fewer iterations than unknowns.
+        // The preconditioner pays: far fewer iterations than unknowns.
         CHECK(r.iterations < int(n) / 4);
-        const SolveReport limited = solve_poisson(P, b, x, 1e-13, 1.0, 2);
+        const SolveReport limited = solve_poisson(mac, P, kind, b, x, 1e-13, 1.0, 2);
         CHECK(!limited.converged);
         CHECK(limited.iterations == 2);
         CHECK(limited.residual > 1e-13);
     };
-    check(std::integral_constant<int, 2>{});
-    check(std::integral_constant<int, 3>{});
+    for (PressurePreconditioner kind : {PressurePreconditioner::mic0, PressurePreconditioner::multigrid}) {
+        check(std::integral_constant<int, 2>{}, kind);
+        check(std::integral_constant<int, 3>{}, kind);
+    }
 }

@@ -7,10 +7,14 @@
 ///   r = b - A x, z = M^-1 r, s = z; repeat: alpha = (z.r) / (s.A s), x += alpha s, r -= alpha A s,
 ///   stop when max |r_i| <= tolerance * scale; z = M^-1 r, beta = (z_new.r_new) / (z.r), s = z + beta s.
 /// The stopping test is on the largest residual entry, which for the pressure is dx times the
-/// remaining divergence. Sums run in index order: the result does not depend on the thread count.
+/// remaining divergence. The vector updates run in parallel; each dot product sums fixed chunks of
+/// 4096 entries (in parallel) and then the chunks in order, so the result does not depend on the
+/// thread count.
 #include <algorithm>
 #include <cmath>
 #include <vector>
+
+#include <tbb/parallel_for.h>
 
 namespace matpoint {
 
@@ -39,15 +43,38 @@ SolveReport pcg(Multiply&& multiply, Precondition&& precondition, const std::vec
         for (std::size_t k = 0; k < n; ++k) r[k] = b[k] - As[k];
     }
     if (n == 0) return rep;
-    auto max_abs = [](const std::vector<double>& v) {
+    constexpr std::size_t chunk = 4096;
+    const std::size_t chunks = (n + chunk - 1) / chunk;
+    std::vector<double> partial(chunks);
+    auto over_chunks = [&](auto&& f) {  // f(begin, end) -> double, per chunk, into partial
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks, 1), [&](const tbb::blocked_range<std::size_t>& range) {
+            for (std::size_t c = range.begin(); c != range.end(); ++c) partial[c] = f(c * chunk, std::min(n, (c + 1) * chunk));
+        });
+    };
+    auto max_abs = [&](const std::vector<double>& v) {
+        over_chunks([&](std::size_t first, std::size_t last) {
+            double m = 0;
+            for (std::size_t i = first; i < last; ++i) m = std::max(m, std::abs(v[i]));
+            return m;
+        });
         double m = 0;
-        for (double e : v) m = std::max(m, std::abs(e));
+        for (double p : partial) m = std::max(m, p);
         return m;
     };
-    auto dot = [](const std::vector<double>& u, const std::vector<double>& v) {
+    auto dot = [&](const std::vector<double>& u, const std::vector<double>& v) {
+        over_chunks([&](std::size_t first, std::size_t last) {
+            double sum = 0;
+            for (std::size_t i = first; i < last; ++i) sum += u[i] * v[i];
+            return sum;
+        });
         double sum = 0;
-        for (std::size_t i = 0; i < u.size(); ++i) sum += u[i] * v[i];
+        for (double p : partial) sum += p;
         return sum;
+    };
+    auto update = [&](auto&& f) {  // f(i) for every entry, in parallel
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, chunk), [&](const tbb::blocked_range<std::size_t>& range) {
+            for (std::size_t i = range.begin(); i != range.end(); ++i) f(i);
+        });
     };
     const double denominator = std::max(scale, 1e-300);
     const double target = tolerance * denominator;
@@ -59,7 +86,7 @@ SolveReport pcg(Multiply&& multiply, Precondition&& precondition, const std::vec
         for (int it = 1; it <= max_iterations; ++it) {
             multiply(s, As);
             const double alpha = rho / dot(s, As);
-            for (std::size_t k = 0; k < n; ++k) x[k] += alpha * s[k], r[k] -= alpha * As[k];
+            update([&](std::size_t k) { x[k] += alpha * s[k], r[k] -= alpha * As[k]; });
             rep.iterations = it;
             rmax = max_abs(r);
             if (!(rmax > target)) break;  // (also on NaN: a broken system stops at once)
@@ -67,7 +94,7 @@ SolveReport pcg(Multiply&& multiply, Precondition&& precondition, const std::vec
             const double rho_new = dot(z, r);
             const double beta = rho_new / rho;
             rho = rho_new;
-            for (std::size_t k = 0; k < n; ++k) s[k] = z[k] + beta * s[k];
+            update([&](std::size_t k) { s[k] = z[k] + beta * s[k]; });
         }
     }
     rep.residual = rmax / denominator;

@@ -43,6 +43,9 @@ enum class FluidSolver { mpm, projection };
 /// solve, or the bodies as moving walls the liquid does not push (the earlier behaviour).
 enum class Coupling { two_way, one_way };
 
+/// The pressure solves' CG preconditioner: multigrid (grid_update/multigrid.h) or MIC(0).
+enum class PressurePreconditioner { multigrid, mic0 };
+
 /// One name table per choice: (value, JSON name), in the order error messages list them.
 template <class E, std::size_t N>
 using NameTable = std::array<std::pair<E, const char*>, N>;
@@ -56,6 +59,8 @@ inline constexpr NameTable<Advection, 3> advection_names{{{Advection::euler, "eu
 inline constexpr NameTable<FreeSurface, 2> free_surface_names{{{FreeSurface::ghost_fluid, "ghost_fluid"}, {FreeSurface::cell, "cell"}}};
 inline constexpr NameTable<FluidSolver, 2> fluid_solver_names{{{FluidSolver::mpm, "mpm"}, {FluidSolver::projection, "projection"}}};
 inline constexpr NameTable<Coupling, 2> coupling_names{{{Coupling::two_way, "two_way"}, {Coupling::one_way, "one_way"}}};
+inline constexpr NameTable<PressurePreconditioner, 2> preconditioner_names{
+    {{PressurePreconditioner::multigrid, "multigrid"}, {PressurePreconditioner::mic0, "mic0"}}};
 
 /// The JSON name of a value.
 template <class E, std::size_t N>
@@ -88,6 +93,7 @@ inline const char* to_string(Advection a) { return name_of(advection_names, a); 
 inline const char* to_string(FreeSurface f) { return name_of(free_surface_names, f); }
 inline const char* to_string(FluidSolver f) { return name_of(fluid_solver_names, f); }
 inline const char* to_string(Coupling c) { return name_of(coupling_names, c); }
+inline const char* to_string(PressurePreconditioner p) { return name_of(preconditioner_names, p); }
 
 /// The scene's `solver` object.
 struct SolverSettings {
@@ -101,6 +107,7 @@ struct SolverSettings {
     Advection advection = Advection::rk2;
     double pressure_tolerance = 1e-6;  ///< relative divergence max |div u| dx / max |u|
     int pressure_max_iterations = 2000;  ///< CG iterations of the pressure and volume-correction solves
+    PressurePreconditioner pressure_preconditioner = PressurePreconditioner::multigrid;
     /// Volume correction strength beta: cells denser than rest get the divergence target
     /// beta (rho / rho0 - 1) / dt (0: off).
     double volume_correction = 0.5;

@@ -5,6 +5,9 @@
 ///   FLIP: v_pa = r (v_pa + sum_f w_fp (u_f - u_f^old)) + (1 - r) v_PIC,a
 ///   APIC: c_a = D^-1 sum_f w_fp u_f (x_f - x_p) (B-splines), sum_f u_f grad w_fp (linear),
 ///         stored as row a of C [Jiang et al. 2015, sec. 6]
+/// The fast path gathers through each block's window in scalars (equal to the reference to round-off).
+#include <array>
+
 #include <tbb/parallel_for.h>
 
 #include "matpoint/core/settings.h"
@@ -16,37 +19,115 @@
 
 namespace matpoint {
 
-/// G2P to the particles of the materials in `fluid`.
-template <class Kernel, class T, int dim>
-void mac_to_particles(const MacGrid<T, dim>& mac, const MaterialMask& fluid, const StepPlan<T, dim>& plan,
-                      ParticleSet<T, dim>& p) {
+namespace mac2p_detail {
+
+/// G2P of particle i: visit(q, f) walks the face nodes of lattice position q.
+template <class Kernel, class T, int dim, class Visit>
+void gather_particle(const MacGrid<T, dim>& mac, const StepPlan<T, dim>& plan, ParticleSet<T, dim>& p, std::size_t i,
+                     Visit&& visit) {
     const bool flip = plan.transfer == Transfer::flip;
     const T r = plan.flip_ratio;
     const T inv_dx = T(1) / mac.dx();
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, p.size(), 256), [&](const tbb::blocked_range<std::size_t>& range) {
-        for (std::size_t i = range.begin(); i != range.end(); ++i) {
-            if (!fluid.contains(p.material[i])) continue;  // another solver's particle
-            Mat<T, dim> C = Mat<T, dim>::Zero();
-            Vec<T, dim> v = p.v[i];
-            for (int a = 0; a < dim; ++a) {
-                T v_pic = T(0), dv = T(0);
-                Vec<T, dim> c = Vec<T, dim>::Zero();
-                for_each_face_node<Kernel>(mac, p.x[i], a, [&](std::size_t f, T w, const Vec<T, dim>& offset, const IVec<dim>& o, const auto& s) {
-                    const T uf = mac.u[a][f];
-                    v_pic += w * uf;
-                    if constexpr (Kernel::mls)
-                        c += (w * uf) * offset;
-                    else
-                        c += uf * s.weight_gradient(o);
-                    if (flip) dv += w * (uf - mac.u_old[a][f]);
-                });
-                c *= Kernel::mls ? T(Kernel::inertia_inverse) * inv_dx : inv_dx;
-                C.row(a) = c.transpose();
-                v[a] = flip ? r * (v[a] + dv) + (T(1) - r) * v_pic : v_pic;
+    Mat<T, dim> C = Mat<T, dim>::Zero();
+    Vec<T, dim> v = p.v[i];
+    for (int a = 0; a < dim; ++a) {
+        T v_pic = T(0), dv = T(0);
+        Vec<T, dim> c = Vec<T, dim>::Zero();
+        visit(face_lattice_position(mac, p.x[i], a), [&](std::size_t f, T w, const Vec<T, dim>& offset, const IVec<dim>& o, const auto& s) {
+            const T uf = mac.u[a][f];
+            v_pic += w * uf;
+            if constexpr (Kernel::mls)
+                c += (w * uf) * offset;
+            else
+                c += uf * s.weight_gradient(o);
+            if (flip) dv += w * (uf - mac.u_old[a][f]);
+        });
+        c *= Kernel::mls ? T(Kernel::inertia_inverse) * inv_dx : inv_dx;
+        C.row(a) = c.transpose();
+        v[a] = flip ? r * (v[a] + dv) + (T(1) - r) * v_pic : v_pic;
+    }
+    p.v[i] = v;
+    p.set_velocity_gradient(i, C);
+}
+
+/// The fast gather of particle i through its block's window for the B-splines (Kernel::mls), in
+/// scalars as p2g's scatter_window: c_ab = D^-1 / dx (sum_f w u_f o_b - frac_b sum_f w u_f).
+/// Falls back to gather_particle where the stencil leaves the window.
+template <class Kernel, class T, int dim>
+void gather_window(const MacGrid<T, dim>& mac, const StepPlan<T, dim>& plan, ParticleSet<T, dim>& p, std::size_t i,
+                   const MacWindow<dim>& window) {
+    constexpr int S = Kernel::support, Wd = MacWindow<dim>::width;
+    const bool flip = plan.transfer == Transfer::flip;
+    const T r = plan.flip_ratio;
+    const T scale = T(Kernel::inertia_inverse) / mac.dx();
+    Mat<T, dim> C;
+    Vec<T, dim> v = p.v[i];
+    for (int a = 0; a < dim; ++a) {
+        const Stencil<Kernel, T, dim> s(face_lattice_position(mac, p.x[i], a));
+        const IVec<dim> rel = s.base - window.origin;
+        if ((rel.array() < 0).any() || (rel.array() > Wd - S).any())
+            return gather_particle<Kernel>(mac, plan, p, i, [&](const Vec<T, dim>& q, auto&& f) { for_each_lattice_node<Kernel>(mac, q, f); });
+        const T* u = mac.u[a].data();
+        const T* u_old = mac.u_old[a].data();
+        T sum = T(0), dv = T(0);
+        std::array<T, dim> moment{};
+        auto row = [&](int first, T wr, int j, int k) {
+            for (int c = 0; c < S; ++c) {
+                const std::int32_t f = window.cell[std::size_t(first + c)];
+                if (f < 0) continue;
+                const T w = s.w[0][std::size_t(c)] * wr, wu = w * u[f];
+                sum += wu;
+                moment[0] += wu * T(c);
+                if constexpr (dim >= 2) moment[1] += wu * T(j);
+                if constexpr (dim == 3) moment[2] += wu * T(k);
+                if (flip) dv += w * (u[f] - u_old[f]);
             }
-            p.v[i] = v;
-            p.set_velocity_gradient(i, C);
+        };
+        if constexpr (dim == 2) {
+            for (int j = 0; j < S; ++j) row(rel[0] + (rel[1] + j) * Wd, s.w[1][std::size_t(j)], j, 0);
+        } else {
+            for (int k = 0; k < S; ++k)
+                for (int j = 0; j < S; ++j)
+                    row(rel[0] + (rel[1] + j + (rel[2] + k) * Wd) * Wd, s.w[1][std::size_t(j)] * s.w[2][std::size_t(k)], j, k);
         }
+        for (int b = 0; b < dim; ++b) C(a, b) = scale * (moment[std::size_t(b)] - s.frac[b] * sum);
+        v[a] = flip ? r * (v[a] + dv) + (T(1) - r) * sum : sum;
+    }
+    p.v[i] = v;
+    p.set_velocity_gradient(i, C);
+}
+
+}  // namespace mac2p_detail
+
+/// G2P to the particles whose positions mac was rebuilt from (ids as for particles_to_mac), block
+/// by block in parallel through the blocks' windows.
+template <class Kernel, class T, int dim>
+void mac_to_particles(const MacGrid<T, dim>& mac, const std::uint32_t* ids, const StepPlan<T, dim>& plan,
+                      ParticleSet<T, dim>& p) {
+    for_each_position_block(mac, [&](std::size_t, const MacWindow<dim>& window, const std::uint32_t* first,
+                                     const std::uint32_t* last) {
+        for (const std::uint32_t* k = first; k != last; ++k) {
+            const std::size_t i = ids ? ids[*k] : *k;
+            if constexpr (Kernel::mls)
+                mac2p_detail::gather_window<Kernel>(mac, plan, p, i, window);
+            else
+                mac2p_detail::gather_particle<Kernel>(mac, plan, p, i, [&](const Vec<T, dim>& q, auto&& f) {
+                    for_each_window_node<Kernel>(mac, window, q, f);
+                });
+        }
+    });
+}
+
+/// The reference: G2P to the particles of the materials in `fluid`, each through the look-up.
+template <class Kernel, class T, int dim>
+void mac_to_particles_reference(const MacGrid<T, dim>& mac, const MaterialMask& fluid, const StepPlan<T, dim>& plan,
+                                ParticleSet<T, dim>& p) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, p.size(), 256), [&](const tbb::blocked_range<std::size_t>& range) {
+        for (std::size_t i = range.begin(); i != range.end(); ++i)
+            if (fluid.contains(p.material[i]))
+                mac2p_detail::gather_particle<Kernel>(mac, plan, p, i, [&](const Vec<T, dim>& q, auto&& f) {
+                    for_each_lattice_node<Kernel>(mac, q, f);
+                });
     });
 }
 

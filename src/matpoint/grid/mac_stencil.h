@@ -2,8 +2,11 @@
 /// Stencils on the lattices of the MAC grid (grid/mac_grid.h), shared by the MAC transfers, the
 /// cell densities and the advection: the a-face lattice of velocity component a, and the lattice
 /// of the cell centres.
+#include <array>
 #include <cstdint>
 #include <utility>
+
+#include <tbb/parallel_for.h>
 
 #include "matpoint/grid/mac_grid.h"
 #include "matpoint/kernels/bspline.h"
@@ -51,6 +54,86 @@ void for_each_lattice_node(const MacGrid<T, dim>& mac, const Vec<T, dim>& q, F&&
 template <class Kernel, class T, int dim, class F>
 void for_each_face_node(const MacGrid<T, dim>& mac, const Vec<T, dim>& x, int a, F&& f) {
     for_each_lattice_node<Kernel>(mac, face_lattice_position(mac, x, a), std::forward<F>(f));
+}
+
+/// The cells around block b of a MAC grid (grid/mac_grid.h): the 8^dim cells from the block's
+/// first cell - 2 per axis (x fastest), -1 where inactive. Every stencil of support <= 4 of a point
+/// in the block's cells lies inside it, so the transfers of a block's particles find their cells
+/// by arithmetic, with no look-up.
+template <int dim>
+struct MacWindow {
+    static constexpr int width = 8, margin = 2;
+    IVec<dim> origin;  ///< cell coordinates of window cell 0
+    std::array<std::int32_t, dim == 2 ? 64 : 512> cell;
+
+    template <class T>
+    MacWindow(const MacGrid<T, dim>& mac, std::size_t b) : origin(mac.block_origin(b) - IVec<dim>::Constant(margin)) {
+        constexpr int B = MacGrid<T, dim>::block_width;
+        for (int k = 0; k < int(cell.size()); ++k) {
+            int block = 0, local = 0, scale = 1, lscale = 1;
+            for (int a = 0, r = k; a < dim; ++a, r /= width) {
+                const int c = r % width - margin + B;  // 0 .. 3 B - 1: in blocks -1, 0, +1
+                block += (c / B) * scale, local += (c % B) * lscale;
+                scale *= 3, lscale *= B;
+            }
+            const std::int32_t nb = mac.block_neighbour(b, block);
+            cell[std::size_t(k)] = nb < 0 ? -1 : nb * MacGrid<T, dim>::cells_per_block + local;
+        }
+    }
+};
+
+/// for_each_lattice_node through a block's window: the same nodes in the same order, found by
+/// arithmetic (falls back to the look-up where the stencil leaves the window).
+template <class Kernel, class T, int dim, class F>
+void for_each_window_node(const MacGrid<T, dim>& mac, const MacWindow<dim>& window, const Vec<T, dim>& q, F&& f) {
+    constexpr int S = Kernel::support, W = MacWindow<dim>::width;
+    const Stencil<Kernel, T, dim> s(q);
+    const IVec<dim> rel = s.base - window.origin;
+    if ((rel.array() < 0).any() || (rel.array() > W - S).any()) return for_each_lattice_node<Kernel>(mac, q, std::forward<F>(f));
+    auto visit = [&](int k, const IVec<dim>& o) {
+        const std::int32_t c = window.cell[std::size_t(k)];
+        if (c >= 0) f(std::size_t(c), s.weight(o), s.offset(o), o, s);
+    };
+    if constexpr (dim == 2) {
+        for (int j = 0; j < S; ++j)
+            for (int i = 0; i < S; ++i) visit(rel[0] + i + (rel[1] + j) * W, IVec<2>(i, j));
+    } else {
+        for (int k = 0; k < S; ++k)
+            for (int j = 0; j < S; ++j)
+                for (int i = 0; i < S; ++i) visit(rel[0] + i + (rel[1] + j + (rel[2] + k) * W) * W, IVec<3>(i, j, k));
+    }
+}
+
+/// Calls f(block index, window, first, last) for every block of mac that holds positions, in
+/// parallel: first, last the block's positions (indices into rebuild's x).
+template <class T, int dim, class F>
+void for_each_position_block(const MacGrid<T, dim>& mac, F&& f) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mac.block_count(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t b = r.begin(); b != r.end(); ++b) {
+            const auto [first, last] = mac.block_positions(b);
+            if (first == last) continue;
+            const MacWindow<dim> window(mac, b);
+            f(b, window, first, last);
+        }
+    });
+}
+
+/// The same, colour by colour (MacGrid::colour): blocks run in parallel only when their
+/// windows do not overlap, so f may scatter into its window's cells without races, and the sum
+/// on every cell comes in the same order for any thread count.
+template <class T, int dim, class F>
+void for_each_position_block_coloured(const MacGrid<T, dim>& mac, F&& f) {
+    for (int c = 0; c < MacGrid<T, dim>::colours; ++c) {
+        const std::vector<std::uint32_t>& blocks = mac.colour(c);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t k = r.begin(); k != r.end(); ++k) {
+                const std::size_t b = blocks[k];
+                const auto [first, last] = mac.block_positions(b);
+                const MacWindow<dim> window(mac, b);
+                f(b, window, first, last);
+            }
+        });
+    }
 }
 
 }  // namespace matpoint

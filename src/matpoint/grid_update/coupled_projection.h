@@ -180,17 +180,17 @@ private:
 template <class T, int dim>
 SolveReport project_coupled(MacGrid<T, dim>& mac, const PoissonSystem& P, const std::array<std::vector<T>, std::size_t(dim)>& share,
                             SolidFaces<dim>& solid, T rho, T dt, double tolerance, int max_iterations,
-                            const std::vector<T>& surface) {
+                            const std::vector<T>& surface, PressurePreconditioner kind = PressurePreconditioner::multigrid) {
     const CoupledSystem<T, dim> L(mac, P, solid);
     std::vector<double> b = L.right_hand_side(share);
     P.make_compatible(b);
     double scale = max_fluid_face_speed(mac);
     for (const auto& f : solid.faces) scale = std::max(scale, std::abs(solid.face_velocity(f, solid.velocity)));
     const PoissonSystem M = L.preconditioner_system();
-    const std::vector<double> precon = mic0_factor(M);
+    const PoissonPreconditioner precon(mac, M, kind);
     std::vector<double> q;
     const SolveReport rep = pcg([&](const std::vector<double>& s, std::vector<double>& y) { L.multiply(s, y); },
-                                [&](const std::vector<double>& r, std::vector<double>& z) { mic0_apply(M, precon, r, z); },
+                                [&](const std::vector<double>& r, std::vector<double>& z) { precon.apply(r, z); },
                                 b, q, tolerance, scale, max_iterations);
     const auto du = pressure_face_change(mac, P, q, surface);
     for (int a = 0; a < dim; ++a)

@@ -7,6 +7,8 @@
 #include <cstdint>
 #include <vector>
 
+#include <tbb/parallel_for.h>
+
 #include "matpoint/colliders/collider.h"
 #include "matpoint/grid/mac_grid.h"
 #include "matpoint/grid/mac_stencil.h"
@@ -20,17 +22,18 @@ namespace matpoint {
 /// negative; fluid where a particle is; air elsewhere. Then classifies the faces.
 template <class T, int dim>
 void label_cells(MacGrid<T, dim>& mac, const std::vector<Collider<dim>>& colliders, double t) {
-    const auto& keys = mac.particle_cell_keys();
-    for (std::size_t i = 0; i < mac.size(); ++i) {
-        if (mac.label[i] == CellLabel::solid) continue;
-        bool solid = false;
-        for (const Collider<dim>& c : colliders)
-            if (c.phi(mac.cell_centre(mac.coords(i)).template cast<double>(), t) < 0) solid = true;
-        if (solid)
-            mac.label[i] = CellLabel::solid;
-        else if (std::binary_search(keys.begin(), keys.end(), mac.key_of(i)))
-            mac.label[i] = CellLabel::fluid;
-    }
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mac.size(), 1024), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            if (mac.label[i] == CellLabel::solid) continue;
+            bool solid = false;
+            for (const Collider<dim>& c : colliders)
+                if (c.phi(mac.cell_centre(mac.coords(i)).template cast<double>(), t) < 0) solid = true;
+            if (solid)
+                mac.label[i] = CellLabel::solid;
+            else if (mac.holds_particle(i))
+                mac.label[i] = CellLabel::fluid;
+        }
+    });
     mac.classify_faces();
 }
 
@@ -111,6 +114,30 @@ inline double quadratic_bspline_cdf(double s) {
     return 1.0;
 }
 
+/// Position of x in the lattice of the cell centres (cell g's centre at integer g).
+template <class T, int dim>
+Vec<T, dim> cell_lattice_position(const MacGrid<T, dim>& mac, const Vec<T, dim>& x) {
+    return (x - mac.domain_min()) / mac.dx() - Vec<T, dim>::Constant(T(0.5));
+}
+
+/// rho_c /= dx^dim W_c, W_c the part of the kernel inside the domain (see cell_densities).
+template <class T, int dim>
+void divide_by_cell_volume_inside(const MacGrid<T, dim>& mac, std::vector<T>& rho) {
+    T cell_volume = T(1);
+    for (int a = 0; a < dim; ++a) cell_volume *= mac.dx();
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mac.size(), 1024), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            double inside = 1;
+            const IVec<dim>& g = mac.coords(i);
+            for (int a = 0; a < dim; ++a) {
+                const double d_lo = g[a] + 0.5, d_hi = mac.domain_cells()[a] - (g[a] + 0.5);
+                inside *= std::max(1e-6, quadratic_bspline_cdf(d_lo) + quadratic_bspline_cdf(d_hi) - 1.0);
+            }
+            rho[i] /= cell_volume * T(inside);
+        }
+    });
+}
+
 /// Fluid density at the cell centres from the particle masses with the quadratic B-spline,
 /// rho_c = sum_p w_cp m_p / dx^dim / W_c [kg/m^3], for every active cell, of the particles of the
 /// materials in `fluid`. W_c is the part of the
@@ -120,35 +147,58 @@ inline double quadratic_bspline_cdf(double s) {
 template <class T, int dim>
 std::vector<T> cell_densities(const MacGrid<T, dim>& mac, const ParticleSet<T, dim>& p, const MaterialMask& fluid = {}) {
     std::vector<T> rho(mac.size(), T(0));
-    T cell_volume = T(1);
-    for (int a = 0; a < dim; ++a) cell_volume *= mac.dx();
     for (std::size_t i = 0; i < p.size(); ++i) {
         if (!fluid.contains(p.material[i])) continue;
-        const Vec<T, dim> q = (p.x[i] - mac.domain_min()) / mac.dx() - Vec<T, dim>::Constant(T(0.5));
-        for_each_lattice_node<QuadraticKernel>(mac, q, [&](std::size_t c, T w, const Vec<T, dim>&, const IVec<dim>&, const auto&) {
+        for_each_lattice_node<QuadraticKernel>(mac, cell_lattice_position(mac, p.x[i]), [&](std::size_t c, T w, const Vec<T, dim>&, const IVec<dim>&, const auto&) {
             rho[c] += w * p.m[i];
         });
     }
-    for (std::size_t i = 0; i < mac.size(); ++i) {
-        double inside = 1;
-        const IVec<dim>& g = mac.coords(i);
-        for (int a = 0; a < dim; ++a) {
-            const double d_lo = g[a] + 0.5, d_hi = mac.domain_cells()[a] - (g[a] + 0.5);
-            inside *= std::max(1e-6, quadratic_bspline_cdf(d_lo) + quadratic_bspline_cdf(d_hi) - 1.0);
-        }
-        rho[i] /= cell_volume * T(inside);
-    }
+    divide_by_cell_volume_inside(mac, rho);
     return rho;
 }
 
-/// s with F(s) = f for f in [0, 1] (bisection to 1e-12 cells; F is monotone on [-1.5, 1.5]).
+/// The same for the particles whose positions mac was rebuilt from (ids as for particles_to_mac),
+/// scattered block colour by block colour in parallel (bitwise the same for any thread count).
+template <class T, int dim>
+std::vector<T> cell_densities(const MacGrid<T, dim>& mac, const ParticleSet<T, dim>& p, const std::uint32_t* ids) {
+    std::vector<T> rho(mac.size(), T(0));
+    for_each_position_block_coloured(mac, [&](std::size_t, const MacWindow<dim>& window, const std::uint32_t* first,
+                                              const std::uint32_t* last) {
+        for (const std::uint32_t* k = first; k != last; ++k) {
+            const std::size_t i = ids ? ids[*k] : *k;
+            for_each_window_node<QuadraticKernel>(mac, window, cell_lattice_position(mac, p.x[i]),
+                                                  [&](std::size_t c, T w, const Vec<T, dim>&, const IVec<dim>&, const auto&) {
+                                                      rho[c] += w * p.m[i];
+                                                  });
+        }
+    });
+    divide_by_cell_volume_inside(mac, rho);
+    return rho;
+}
+
+/// s with F(s) = f for f in [0, 1]: 6 bisection steps on [-1.5, 1.5] (F is monotone there), then
+/// Newton with F' = N (the quadratic B-spline) kept inside the bracket: 1e-12 cells in 3-4 steps
+/// (40 bisection steps before: a tenth of the projection step, measured).
 inline double inverse_quadratic_bspline_cdf(double f) {
+    if (f <= 0) return -1.5;
+    if (f >= 1) return 1.5;
     double lo = -1.5, hi = 1.5;
-    for (int it = 0; it < 40; ++it) {
+    for (int it = 0; it < 6; ++it) {
         const double mid = 0.5 * (lo + hi);
         (quadratic_bspline_cdf(mid) < f ? lo : hi) = mid;
     }
-    return 0.5 * (lo + hi);
+    double s = 0.5 * (lo + hi);
+    for (int it = 0; it < 6; ++it) {
+        const double a = std::abs(s);
+        const double N = a < 0.5 ? 0.75 - a * a : 0.5 * (1.5 - a) * (1.5 - a);
+        if (!(N > 1e-14)) break;
+        const double next = s - (quadratic_bspline_cdf(s) - f) / N;
+        if (!(next > lo && next < hi)) break;
+        const bool done = std::abs(next - s) < 1e-13;
+        s = next;
+        if (done) break;
+    }
+    return s;
 }
 
 /// Distance [cells] from each fluid cell's centre to the free surface, from its density (made with

@@ -21,10 +21,14 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "matpoint/core/pcg.h"
+#include "matpoint/core/settings.h"
 #include "matpoint/grid/mac_grid.h"
+#include "matpoint/grid_update/multigrid.h"
+#include "matpoint/grid_update/poisson_system.h"
 
 namespace matpoint {
 
@@ -63,95 +67,6 @@ std::size_t demote_surface_cells(MacGrid<T, dim>& mac, std::vector<T>& surface) 
     for (std::size_t i : demote) mac.label[i] = CellLabel::air;  // surface[i] < 0 stays: the marker
     if (!demote.empty()) mac.classify_faces();
     return demote.size();
-}
-
-/// The fluid-cell Poisson matrix: unknown k <-> cell index, the unknown neighbours of each
-/// unknown and its diagonal n_k.
-struct PoissonSystem {
-    std::vector<std::int32_t> cell;        ///< cell index of unknown k
-    std::vector<std::int32_t> unknown;     ///< unknown of each cell, -1 if none
-    std::vector<std::int32_t> neighbours;  ///< 2 dim per unknown, -1 where none
-    std::vector<double> diag;
-    /// Link weight per neighbour slot (the fluid share of the face between the two cells, in
-    /// (0, 1]); empty: every link weighs 1. A_kj = -weight.
-    std::vector<double> weight;
-    int width = 0;  ///< 2 dim
-
-    double link(std::size_t k, int m) const { return weight.empty() ? 1.0 : weight[k * std::size_t(width) + std::size_t(m)]; }
-    /// Connected groups of fluid cells that touch no air (a closed box, a pocket sealed by
-    /// solids): each has the constant null space, so its first cell is pinned at q = 0 and its
-    /// right-hand side made mean-free. component: per unknown, the index into `closed`, or -1.
-    std::vector<std::int32_t> component;
-    std::vector<std::int32_t> closed;  ///< pinned unknown of each closed group
-
-    /// Makes b compatible: mean-free over each closed group, 0 at its pinned cell.
-    void make_compatible(std::vector<double>& b) const {
-        if (closed.empty()) return;
-        std::vector<double> sum(closed.size(), 0.0);
-        std::vector<double> count(closed.size(), 0.0);
-        for (std::size_t k = 0; k < b.size(); ++k)
-            if (component[k] >= 0) sum[std::size_t(component[k])] += b[k], count[std::size_t(component[k])] += 1;
-        for (std::size_t k = 0; k < b.size(); ++k)
-            if (component[k] >= 0) b[k] -= sum[std::size_t(component[k])] / count[std::size_t(component[k])];
-        for (std::int32_t k : closed) b[std::size_t(k)] = 0;
-    }
-
-    void multiply(const std::vector<double>& x, std::vector<double>& y) const {
-        for (std::size_t k = 0; k < cell.size(); ++k) {
-            double s = diag[k] * x[k];
-            for (int n = 0; n < width; ++n) {
-                const std::int32_t j = neighbours[k * std::size_t(width) + std::size_t(n)];
-                if (j >= 0) s -= link(k, n) * x[std::size_t(j)];
-            }
-            y[k] = s;
-        }
-    }
-};
-
-/// Connected groups of unknowns (flood fill in unknown order: deterministic) that touch no air and
-/// are not open (open[k]: a moving solid takes up its pressure) are closed: each gets its first
-/// unknown pinned at q = 0, whose links are cut (its neighbours see it as a Dirichlet cell).
-inline void pin_closed_groups(PoissonSystem& P, const std::vector<char>& open) {
-    const std::size_t n = P.cell.size();
-    const auto W = std::size_t(P.width);
-    std::vector<std::int32_t> group(n, -1), stack;
-    std::int32_t groups = 0;
-    P.component.assign(n, -1);
-    for (std::size_t k0 = 0; k0 < n; ++k0) {
-        if (group[k0] >= 0) continue;
-        std::vector<std::int32_t> members;
-        bool is_open = false;
-        stack.assign(1, std::int32_t(k0));
-        group[k0] = groups;
-        while (!stack.empty()) {
-            const std::int32_t k = stack.back();
-            stack.pop_back();
-            members.push_back(k);
-            is_open = is_open || open[std::size_t(k)];
-            for (std::size_t m = 0; m < W; ++m) {
-                const std::int32_t j = P.neighbours[std::size_t(k) * W + m];
-                if (j >= 0 && group[std::size_t(j)] < 0) group[std::size_t(j)] = groups, stack.push_back(j);
-            }
-        }
-        ++groups;
-        if (is_open) continue;
-        const std::int32_t pin = *std::min_element(members.begin(), members.end());
-        for (std::int32_t k : members) P.component[std::size_t(k)] = std::int32_t(P.closed.size());
-        P.closed.push_back(pin);
-    }
-    std::vector<char> is_pin(n, 0);
-    for (std::int32_t k : P.closed) {
-        is_pin[std::size_t(k)] = 1;
-        // A fluid cell with no face open to the liquid (shut in by a body's cells) is a group of
-        // its own with diagonal 0: 1 keeps the pinned row q = 0 (a zero pivot made MIC(0) 1/0).
-        if (!(P.diag[std::size_t(k)] > 0)) P.diag[std::size_t(k)] = 1;
-    }
-    if (!P.closed.empty())
-        for (std::size_t k = 0; k < n; ++k)
-            for (std::size_t m = 0; m < W; ++m) {
-                std::int32_t& j = P.neighbours[k * W + m];
-                if (j >= 0 && (is_pin[std::size_t(j)] || is_pin[k])) j = -1;
-            }
 }
 
 /// The Poisson system of the fluid cells of mac. surface (optional, per cell): the distance [cells]
@@ -206,65 +121,45 @@ PoissonSystem poisson_system(const MacGrid<T, dim>& mac, const std::vector<T>& s
     return P;
 }
 
-/// MIC(0) factor: precon_k = 1 / sqrt(e_k) [Bridson 2015, fig. 5.7], for any fixed order and
-/// link weights w (A_kj = -w_kj): e_k = A_kk - sum_{j < k} (w_kj precon_j)^2 (1 + tau sum_l w_jl / w_kj),
-/// l the later neighbours of j other than k.
-inline std::vector<double> mic0_factor(const PoissonSystem& P, double tau = 0.97, double sigma = 0.25) {
-    const std::size_t n = P.cell.size();
-    const auto W = std::size_t(P.width);
-    std::vector<double> precon(n, 0.0);
-    for (std::size_t k = 0; k < n; ++k) {
-        double e = P.diag[k];
-        for (int m = 0; m < P.width; ++m) {
-            const std::int32_t j = P.neighbours[k * W + std::size_t(m)];
-            if (j < 0 || std::size_t(j) >= k) continue;
-            const double wkj = P.link(k, m);
-            const double pj2 = precon[std::size_t(j)] * precon[std::size_t(j)];
-            double later = 0;  // the modification from j's other later neighbours
-            for (int l = 0; l < P.width; ++l) {
-                const std::int32_t o = P.neighbours[std::size_t(j) * W + std::size_t(l)];
-                if (o >= 0 && o > j && std::size_t(o) != k) later += P.link(std::size_t(j), l);
-            }
-            e -= wkj * wkj * pj2 + tau * wkj * later * pj2;
+/// The preconditioner of a pressure solve, built once per matrix M: multigrid (grid_update/
+/// multigrid.h, the default: iterations nearly flat in the resolution, parallel) or MIC(0)
+/// (serial; its iterations grow like the cells per axis).
+class PoissonPreconditioner {
+public:
+    template <class T, int dim>
+    PoissonPreconditioner(const MacGrid<T, dim>& mac, const PoissonSystem& M, PressurePreconditioner kind) : m_M(M) {
+        if (kind == PressurePreconditioner::mic0) {
+            m_mic0 = mic0_factor(M);
+            return;
         }
-        if (e < sigma * P.diag[k]) e = P.diag[k];
-        precon[k] = 1.0 / std::sqrt(e);
+        std::vector<IVec<dim>> coords(M.cell.size());
+        for (std::size_t k = 0; k < coords.size(); ++k) coords[k] = mac.coords(std::size_t(M.cell[k]));
+        m_multigrid.emplace(M, coords);
     }
-    return precon;
-}
+    /// z = M^-1 r.
+    void apply(const std::vector<double>& r, std::vector<double>& z) const {
+        if (m_multigrid)
+            m_multigrid->apply(r, z);
+        else
+            mic0_apply(m_M, m_mic0, r, z);
+    }
 
-/// z = M^-1 r with M = (L)(L^T) from mic0_factor.
-inline void mic0_apply(const PoissonSystem& P, const std::vector<double>& precon, const std::vector<double>& r,
-                       std::vector<double>& z) {
-    const std::size_t n = P.cell.size();
-    const auto W = std::size_t(P.width);
-    std::vector<double>& q = z;  // forward pass in place
-    for (std::size_t k = 0; k < n; ++k) {
-        double t = r[k];
-        for (int m = 0; m < P.width; ++m) {
-            const std::int32_t j = P.neighbours[k * W + std::size_t(m)];
-            if (j >= 0 && std::size_t(j) < k) t += P.link(k, m) * precon[std::size_t(j)] * q[std::size_t(j)];
-        }
-        q[k] = t * precon[k];
-    }
-    for (std::size_t k = n; k-- > 0;) {
-        double t = q[k];
-        for (int m = 0; m < P.width; ++m) {
-            const std::int32_t j = P.neighbours[k * W + std::size_t(m)];
-            if (j >= 0 && std::size_t(j) > k) t += P.link(k, m) * precon[k] * z[std::size_t(j)];
-        }
-        z[k] = t * precon[k];
-    }
-}
+private:
+    const PoissonSystem& m_M;
+    std::vector<double> m_mic0;
+    std::optional<MultigridPreconditioner> m_multigrid;
+};
 
-/// Solves P x = b by MIC(0)-preconditioned CG (core/pcg.h) until max |r| <= tolerance * scale.
-inline SolveReport solve_poisson(const PoissonSystem& P, const std::vector<double>& b, std::vector<double>& x,
-                                 double tolerance, double scale, int max_iterations) {
-    const std::vector<double> precon = mic0_factor(P);
+/// Solves P x = b by preconditioned CG (core/pcg.h) until max |r| <= tolerance * scale.
+template <class T, int dim>
+SolveReport solve_poisson(const MacGrid<T, dim>& mac, const PoissonSystem& P, PressurePreconditioner kind,
+                          const std::vector<double>& b, std::vector<double>& x, double tolerance, double scale,
+                          int max_iterations) {
+    const PoissonPreconditioner precon(mac, P, kind);
     x.clear();  // x = 0: r = b
     return pcg([&](const std::vector<double>& s, std::vector<double>& y) { P.multiply(s, y); },
-               [&](const std::vector<double>& r, std::vector<double>& z) { mic0_apply(P, precon, r, z); }, b, x,
-               tolerance, scale, max_iterations);
+               [&](const std::vector<double>& r, std::vector<double>& z) { precon.apply(r, z); }, b, x, tolerance,
+               scale, max_iterations);
 }
 
 /// Discrete divergence of cell i [1/s] (sum over axes of upper minus lower face velocity, / dx).
@@ -320,14 +215,15 @@ std::array<std::vector<T>, dim> pressure_face_change(const MacGrid<T, dim>& mac,
 /// Writes mac.pressure [Pa] (rho: the fluid density). P: poisson_system(mac, surface).
 template <class T, int dim>
 SolveReport project_pressure(MacGrid<T, dim>& mac, const PoissonSystem& P, T rho, T dt, double tolerance,
-                             int max_iterations = 2000, const std::vector<T>& surface = {}) {
+                             int max_iterations = 2000, const std::vector<T>& surface = {},
+                             PressurePreconditioner kind = PressurePreconditioner::multigrid) {
     const std::size_t n = P.cell.size();
     const double dx = double(mac.dx());
     std::vector<double> b(n);
     for (std::size_t k = 0; k < n; ++k) b[k] = -dx * cell_divergence(mac, std::size_t(P.cell[k]));
     P.make_compatible(b);
     std::vector<double> q;
-    const SolveReport rep = solve_poisson(P, b, q, tolerance, max_fluid_face_speed(mac), max_iterations);
+    const SolveReport rep = solve_poisson(mac, P, kind, b, q, tolerance, max_fluid_face_speed(mac), max_iterations);
     const auto du = pressure_face_change(mac, P, q, surface);
     for (int a = 0; a < dim; ++a)
         for (std::size_t i = 0; i < mac.size(); ++i) mac.u[a][i] += du[a][i];
@@ -348,7 +244,8 @@ template <class T, int dim>
 std::array<std::vector<T>, dim> volume_correction_velocity(const MacGrid<T, dim>& mac, const PoissonSystem& P,
                                                            const std::vector<T>& source, double tolerance,
                                                            int max_iterations, const std::vector<T>& surface,
-                                                           SolveReport& report) {
+                                                           SolveReport& report,
+                                                           PressurePreconditioner kind = PressurePreconditioner::multigrid) {
     const std::size_t n = P.cell.size();
     const double dx = double(mac.dx());
     std::vector<double> b(n);
@@ -359,7 +256,7 @@ std::array<std::vector<T>, dim> volume_correction_velocity(const MacGrid<T, dim>
     }
     P.make_compatible(b);
     std::vector<double> q;
-    report = solve_poisson(P, b, q, tolerance, scale, max_iterations);
+    report = solve_poisson(mac, P, kind, b, q, tolerance, scale, max_iterations);
     return pressure_face_change(mac, P, q, surface);
 }
 

@@ -6,9 +6,14 @@
 /// lattice). APIC carries one affine vector per component, the row c_a of C [Jiang et al. 2015,
 /// sec. 6]:
 ///   m_f = sum_p w_fp m_p,   (m u)_f = sum_p w_fp m_p (v_pa + c_a . (x_f - x_p))
-/// The scatter runs serially in storage order: deterministic, and cheap next to the pressure solve.
+/// The scatter runs block colour by block colour (MacGrid::colour): race-free without atomics,
+/// and bitwise identical for any thread count. particles_to_mac_reference is the plain serial
+/// loop over the particles in storage order that the coloured one is tested against.
+#include <array>
 #include <cstdint>
 #include <vector>
+
+#include <tbb/parallel_for.h>
 
 #include "matpoint/core/settings.h"
 #include "matpoint/grid/mac_grid.h"
@@ -19,29 +24,105 @@
 
 namespace matpoint {
 
-/// Scatters mass and momentum of the particles of the materials in `fluid` to the faces; the face
-/// velocities become momentum / mass where mass > 0 (0 elsewhere), and weight keeps the mass.
+namespace p2mac_detail {
+
+/// Adds particle i's mass and momentum to the faces that visit(a, x, f) walks for component a.
+template <class Kernel, class T, int dim, class Visit>
+void scatter_particle(const ParticleSet<T, dim>& p, std::size_t i, bool apic, MacGrid<T, dim>& mac, Visit&& visit) {
+    const T mp = p.m[i], dx = mac.dx();
+    for (int a = 0; a < dim; ++a) {
+        const Vec<T, dim> c = apic ? Vec<T, dim>(p.C[i].row(a).transpose()) : Vec<T, dim>::Zero();  // APIC stores C
+        const T va = p.v[i][a];
+        visit(face_lattice_position(mac, p.x[i], a), [&](std::size_t f, T w, const Vec<T, dim>& offset, const IVec<dim>&, const auto&) {
+            mac.weight[a][f] += w * mp;
+            mac.u[a][f] += w * mp * (apic ? va + dx * c.dot(offset) : va);
+        });
+    }
+}
+
+/// The fast scatter of particle i through its block's window, in scalars (an Eigen affine term
+/// per node went through the stack and stalled on store forwarding: half of this loop's time,
+/// measured): per component the node value is v_a + dx c_a . (o - frac) = v0 + sum_b dx c_ab o_b.
 template <class Kernel, class T, int dim>
-void particles_to_mac(const ParticleSet<T, dim>& p, const MaterialMask& fluid, const StepPlan<T, dim>& plan,
-                      MacGrid<T, dim>& mac) {
-    const bool apic = plan.transfer == Transfer::apic;
-    const T dx = mac.dx();
-    for (std::size_t i = 0; i < p.size(); ++i) {
-        if (!fluid.contains(p.material[i])) continue;
-        const T mp = p.m[i];
-        for (int a = 0; a < dim; ++a) {
-            const Vec<T, dim> c = apic ? Vec<T, dim>(p.C[i].row(a).transpose()) : Vec<T, dim>::Zero();  // APIC stores C
-            for_each_face_node<Kernel>(mac, p.x[i], a, [&](std::size_t f, T w, const Vec<T, dim>& offset, const IVec<dim>&, const auto&) {
-                T va = p.v[i][a];
-                if (apic) va += dx * c.dot(offset);
+void scatter_window(const ParticleSet<T, dim>& p, std::size_t i, bool apic, MacGrid<T, dim>& mac,
+                    const MacWindow<dim>& window) {
+    constexpr int S = Kernel::support, Wd = MacWindow<dim>::width;
+    const T mp = p.m[i], dx = mac.dx();
+    for (int a = 0; a < dim; ++a) {
+        const Vec<T, dim> q = face_lattice_position(mac, p.x[i], a);
+        const Stencil<Kernel, T, dim> s(q);
+        const IVec<dim> rel = s.base - window.origin;
+        if ((rel.array() < 0).any() || (rel.array() > Wd - S).any()) {  // outside the window: the look-up
+            const Vec<T, dim> c = apic ? Vec<T, dim>(p.C[i].row(a).transpose()) : Vec<T, dim>::Zero();
+            const T va = p.v[i][a];
+            for_each_lattice_node<Kernel>(mac, q, [&](std::size_t f, T w, const Vec<T, dim>& offset, const IVec<dim>&, const auto&) {
                 mac.weight[a][f] += w * mp;
-                mac.u[a][f] += w * mp * va;
+                mac.u[a][f] += w * mp * (apic ? va + dx * c.dot(offset) : va);
             });
+            continue;
+        }
+        std::array<T, dim> slope{};  // dx c_ab per axis b
+        T v0 = p.v[i][a];
+        if (apic)
+            for (int b = 0; b < dim; ++b) slope[std::size_t(b)] = dx * p.C[i](a, b), v0 -= slope[std::size_t(b)] * s.frac[b];
+        T* weight = mac.weight[a].data();
+        T* momentum = mac.u[a].data();
+        auto row = [&](int first, T wr, T value) {
+            for (int c = 0; c < S; ++c) {
+                const std::int32_t f = window.cell[std::size_t(first + c)];
+                const T wm = s.w[0][std::size_t(c)] * wr * mp;
+                if (f >= 0) weight[f] += wm, momentum[f] += wm * (value + slope[0] * T(c));
+            }
+        };
+        if constexpr (dim == 2) {
+            for (int j = 0; j < S; ++j) row(rel[0] + (rel[1] + j) * Wd, s.w[1][std::size_t(j)], v0 + slope[1] * T(j));
+        } else {
+            for (int k = 0; k < S; ++k)
+                for (int j = 0; j < S; ++j)
+                    row(rel[0] + (rel[1] + j + (rel[2] + k) * Wd) * Wd, s.w[1][std::size_t(j)] * s.w[2][std::size_t(k)],
+                        v0 + slope[1] * T(j) + slope[2] * T(k));
         }
     }
-    for (int a = 0; a < dim; ++a)
-        for (std::size_t f = 0; f < mac.size(); ++f)
-            mac.u[a][f] = mac.weight[a][f] > T(0) ? mac.u[a][f] / mac.weight[a][f] : T(0);
+}
+
+/// Face velocities = momentum / mass where the mass is positive, 0 elsewhere.
+template <class T, int dim>
+void momentum_to_velocity(MacGrid<T, dim>& mac) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mac.size(), 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (int a = 0; a < dim; ++a)
+            for (std::size_t f = r.begin(); f != r.end(); ++f)
+                mac.u[a][f] = mac.weight[a][f] > T(0) ? mac.u[a][f] / mac.weight[a][f] : T(0);
+    });
+}
+
+}  // namespace p2mac_detail
+
+/// Scatters mass and momentum of the particles whose positions mac was rebuilt from to the faces:
+/// ids[k] is the particle of rebuild's position k (nullptr: k itself). The face velocities become
+/// momentum / mass where mass > 0 (0 elsewhere), and weight keeps the mass.
+template <class Kernel, class T, int dim>
+void particles_to_mac(const ParticleSet<T, dim>& p, const std::uint32_t* ids, const StepPlan<T, dim>& plan,
+                      MacGrid<T, dim>& mac) {
+    const bool apic = plan.transfer == Transfer::apic;
+    for_each_position_block_coloured(mac, [&](std::size_t, const MacWindow<dim>& window, const std::uint32_t* first,
+                                              const std::uint32_t* last) {
+        for (const std::uint32_t* k = first; k != last; ++k)
+            p2mac_detail::scatter_window<Kernel>(p, ids ? ids[*k] : *k, apic, mac, window);
+    });
+    p2mac_detail::momentum_to_velocity(mac);
+}
+
+/// The reference: the particles of the materials in `fluid`, one after the other in storage order.
+template <class Kernel, class T, int dim>
+void particles_to_mac_reference(const ParticleSet<T, dim>& p, const MaterialMask& fluid, const StepPlan<T, dim>& plan,
+                                MacGrid<T, dim>& mac) {
+    const bool apic = plan.transfer == Transfer::apic;
+    for (std::size_t i = 0; i < p.size(); ++i)
+        if (fluid.contains(p.material[i]))
+            p2mac_detail::scatter_particle<Kernel>(p, i, apic, mac, [&](const Vec<T, dim>& q, auto&& f) {
+                for_each_lattice_node<Kernel>(mac, q, f);
+            });
+    p2mac_detail::momentum_to_velocity(mac);
 }
 
 }  // namespace matpoint

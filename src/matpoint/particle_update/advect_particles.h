@@ -2,7 +2,8 @@
 /// (4) Particle update for the projection fluids: positions move through the divergence-free
 /// MAC velocity field, interpolated per component with multilinear weights on its face lattice,
 /// by forward Euler, the midpoint rule (RK2) or classical RK4; then kept inside the domain and
-/// out of the colliders (collide_particle).
+/// out of the colliders (collide_particle). window_velocity is the fast path of mac_velocity (the
+/// reference), tested against it.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -34,7 +35,37 @@ Vec<T, dim> mac_velocity(const MacGrid<T, dim>& mac, const Faces& u, const Vec<T
     return v;
 }
 
-/// Moves the particles of the materials in `fluid` by dt through the face field u (mac.u, plus the
+/// mac_velocity for a point of one of mac's blocks through the block's window, in scalars (falls
+/// back to the look-up where the stencil leaves the window).
+template <class T, int dim, class Faces>
+Vec<T, dim> window_velocity(const MacGrid<T, dim>& mac, const MacWindow<dim>& window, const Faces& u, const Vec<T, dim>& x) {
+    constexpr int Wd = MacWindow<dim>::width;
+    Vec<T, dim> v;
+    for (int a = 0; a < dim; ++a) {
+        const Vec<T, dim> q = face_lattice_position(mac, x, a);
+        IVec<dim> rel;
+        Vec<T, dim> f;
+        for (int b = 0; b < dim; ++b) {
+            const T fl = std::floor(q[b]);
+            rel[b] = int(fl) - window.origin[b], f[b] = q[b] - fl;
+        }
+        if ((rel.array() < 0).any() || (rel.array() > Wd - 2).any()) return mac_velocity(mac, u, x);
+        const auto& ua = u[a];
+        auto at = [&](int k) {
+            const std::int32_t c = window.cell[std::size_t(k)];
+            return c >= 0 ? ua[std::size_t(c)] : T(0);
+        };
+        auto row = [&](int k) { return (T(1) - f[0]) * at(k) + f[0] * at(k + 1); };
+        const int k0 = dim == 2 ? rel[0] + rel[1] * Wd : rel[0] + (rel[1] + rel[2] * Wd) * Wd;
+        T s = (T(1) - f[1]) * row(k0) + f[1] * row(k0 + Wd);
+        if constexpr (dim == 3) s = (T(1) - f[2]) * s + f[2] * ((T(1) - f[1]) * row(k0 + Wd * Wd) + f[1] * row(k0 + Wd * Wd + Wd));
+        v[a] = s;
+    }
+    return v;
+}
+
+/// Moves the particles whose positions mac was rebuilt from (ids[k]: the particle of position k,
+/// nullptr: k itself), block by block in parallel, by dt through the face field u (mac.u, plus the
 /// volume correction where one runs). Checks the new state
 /// (particle_checks.h) and returns the first failure, the energy sums and max |v_p|. There is no
 /// domain-exit check here: the positions follow a finite field sampled inside the walls (the
@@ -44,51 +75,48 @@ template <class T, int dim, class Faces>
 ParticleCheck advect_particles(ParticleSet<T, dim>& p, const std::vector<Material<T, dim>>& materials,
                                const MacGrid<T, dim>& mac, const Faces& u, const StepPlan<T, dim>& plan,
                                const std::vector<Collider<dim>>& colliders, Advection scheme, double t, T dt,
-                               const MaterialMask& fluid = {}) {
+                               const std::uint32_t* ids) {
     const Domain<T, dim>& domain = plan.domain;
     // Keep particles a hair inside the walls so that they stay in the domain's cells.
     const T inset = T(1e-4) * mac.dx();
     const Vec<T, dim> lo = domain.min + Vec<T, dim>::Constant(inset), hi = domain.max - Vec<T, dim>::Constant(inset);
     auto clamp = [&](const Vec<T, dim>& x) { return Vec<T, dim>(x.cwiseMax(lo).cwiseMin(hi)); };
-    auto vel = [&](const Vec<T, dim>& x) { return mac_velocity(mac, u, clamp(x)); };
-    constexpr std::size_t chunk_size = 1024;
-    std::vector<ChunkCheck<T, dim>> checks((p.size() + chunk_size - 1) / chunk_size);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, checks.size()), [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t chunk = r.begin(); chunk != r.end(); ++chunk) {
-            ChunkCheck<T, dim>& check = checks[chunk];
-            RunSums<T, dim> sums;
-            const std::size_t end = std::min(p.size(), (chunk + 1) * chunk_size);
-            for (std::size_t i = chunk * chunk_size; i < end; ++i) {
-                if (!fluid.contains(p.material[i])) continue;  // another solver's particle
-                const Vec<T, dim> x0 = p.x[i];
-                Vec<T, dim> x;
-                switch (scheme) {
-                    case Advection::euler: x = x0 + dt * vel(x0); break;
-                    case Advection::rk2: x = x0 + dt * vel(x0 + T(0.5) * dt * vel(x0)); break;
-                    case Advection::rk4: {
-                        const Vec<T, dim> k1 = vel(x0);
-                        const Vec<T, dim> k2 = vel(x0 + T(0.5) * dt * k1);
-                        const Vec<T, dim> k3 = vel(x0 + T(0.5) * dt * k2);
-                        const Vec<T, dim> k4 = vel(x0 + dt * k3);
-                        x = x0 + (dt / T(6)) * (k1 + T(2) * k2 + T(2) * k3 + k4);
-                        break;
-                    }
+    std::vector<ChunkCheck<T, dim>> checks(mac.block_count());
+    for_each_position_block(mac, [&](std::size_t b, const MacWindow<dim>& window, const std::uint32_t* first,
+                                     const std::uint32_t* last) {
+        auto vel = [&](const Vec<T, dim>& x) { return window_velocity(mac, window, u, clamp(x)); };
+        ChunkCheck<T, dim>& check = checks[b];
+        RunSums<T, dim> sums;
+        for (const std::uint32_t* k = first; k != last; ++k) {
+            const std::size_t i = ids ? ids[*k] : *k;
+            const Vec<T, dim> x0 = p.x[i];
+            Vec<T, dim> x;
+            switch (scheme) {
+                case Advection::euler: x = x0 + dt * vel(x0); break;
+                case Advection::rk2: x = x0 + dt * vel(x0 + T(0.5) * dt * vel(x0)); break;
+                case Advection::rk4: {
+                    const Vec<T, dim> k1 = vel(x0);
+                    const Vec<T, dim> k2 = vel(x0 + T(0.5) * dt * k1);
+                    const Vec<T, dim> k3 = vel(x0 + T(0.5) * dt * k2);
+                    const Vec<T, dim> k4 = vel(x0 + dt * k3);
+                    x = x0 + (dt / T(6)) * (k1 + T(2) * k2 + T(2) * k3 + k4);
+                    break;
                 }
-                if (!std::isfinite(p.v[i].squaredNorm())) {
-                    check.fail(i, ParticleFault::velocity);
-                    continue;
-                }
-                if (!x.allFinite()) {
-                    check.fail(i, ParticleFault::position);
-                    continue;
-                }
-                if (!colliders.empty())
-                    check.collider_work += double(p.m[i]) * collide_particle(colliders, t, double(dt), x0, x, p.v[i]);
-                p.x[i] = clamp(x);
-                sums.add(p.m[i], p.x[i], p.v[i], plan.gravity);
             }
-            sums.into(check);
+            if (!std::isfinite(p.v[i].squaredNorm())) {
+                check.fail(i, ParticleFault::velocity);
+                continue;
+            }
+            if (!x.allFinite()) {
+                check.fail(i, ParticleFault::position);
+                continue;
+            }
+            if (!colliders.empty())
+                check.collider_work += double(p.m[i]) * collide_particle(colliders, t, double(dt), x0, x, p.v[i]);
+            p.x[i] = clamp(x);
+            sums.add(p.m[i], p.x[i], p.v[i], plan.gravity);
         }
+        sums.into(check);
     });
     return combine_checks(checks, p, materials);
 }

@@ -82,7 +82,7 @@ ParticleCheck combine_checks(const std::vector<ChunkCheck<T, dim>>& chunks, cons
         c.potential += k.potential;
         c.collider_work += k.collider_work;
         vmax2 = std::max(vmax2, k.vmax2);
-        if (!first && k.failed >= 0) first = &k;
+        if (k.failed >= 0 && (!first || k.failed < first->failed)) first = &k;  // the lowest index: any chunk order
     }
     c.max_speed = std::sqrt(double(vmax2));
     if (!first) return c;

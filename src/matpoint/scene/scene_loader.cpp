@@ -159,6 +159,8 @@ void parse_solver(JsonReader& root, SceneSpec<T, dim>& spec) {
         solver.pressure_max_iterations = s.integer_or("pressure_max_iterations", 2000);
         if (solver.pressure_max_iterations < 1)
             s.fail("pressure_max_iterations", "must be at least 1, got " + std::to_string(solver.pressure_max_iterations));
+        solver.pressure_preconditioner =
+            s.choice("pressure_preconditioner", preconditioner_names, std::optional(PressurePreconditioner::multigrid));
         solver.volume_correction = s.positive_or("volume_correction", 0.5, true);
         solver.ghost_fluid = s.choice("free_surface", free_surface_names, std::optional(FreeSurface::ghost_fluid)) ==
                              FreeSurface::ghost_fluid;
@@ -182,6 +184,7 @@ void parse_solver(JsonReader& root, SceneSpec<T, dim>& spec) {
     solved["advection"] = to_string(solver.advection);
     solved["pressure_tolerance"] = solver.pressure_tolerance;
     solved["pressure_max_iterations"] = solver.pressure_max_iterations;
+    solved["pressure_preconditioner"] = to_string(solver.pressure_preconditioner);
     solved["volume_correction"] = solver.volume_correction;
     solved["free_surface"] = to_string(solver.ghost_fluid ? FreeSurface::ghost_fluid : FreeSurface::cell);
     solved["coupling"] = to_string(solver.coupling);

@@ -7,6 +7,7 @@
 /// step reads the plan and the solver settings made once from the scene.
 #include <algorithm>
 #include <array>
+#include <cstdint>
 #include <string>
 #include <utility>
 #include <vector>
@@ -139,7 +140,7 @@ private:
             }
             {
                 StageTimer timer(c.times.p2g);  // (1)
-                particles_to_mac<Kernel>(c.particles, m_fluid, m_plan, m_mac);
+                particles_to_mac<Kernel>(c.particles, ids(), m_plan, m_mac);
             }
             std::array<std::vector<T>, dim> correction;  // advection-only velocity of the volume correction
             {
@@ -152,7 +153,7 @@ private:
             }
             {
                 StageTimer timer(c.times.g2p);  // (3)
-                mac_to_particles<Kernel>(m_mac, m_fluid, m_plan, c.particles);
+                mac_to_particles<Kernel>(m_mac, ids(), m_plan, c.particles);
             }
             StageTimer timer(c.times.particles);  // (4)
             check = advect(c, dt, correction);
@@ -161,6 +162,9 @@ private:
         m_worst.merge(stats);
         return check;
     }
+
+    /// The particle of each position the MAC grid was rebuilt from (nullptr: all particles, in order).
+    const std::uint32_t* ids() const { return m_fluid.all() ? nullptr : m_ids.data(); }
 
     std::vector<Vec<T, dim>> fluid_positions(const ParticleSet<T, dim>& p) const {
         if (m_fluid.all()) return p.x;
@@ -173,10 +177,15 @@ private:
     /// The MAC cells near the fluid and their labels at the end of the step (colliders, MPM bodies).
     template <class Kernel>
     void build_cells(StepContext<T, dim>& c, T dt, Bodies& bodies) {
-        if (m_fluid.all())  // sparse: only cells near the fluid
+        if (m_fluid.all()) {  // sparse: only cells near the fluid
+            m_ids.clear();
             m_mac.rebuild(c.particles.x, Kernel::support);
-        else
+        } else {
+            m_ids.clear();
+            for (std::size_t i = 0; i < c.particles.size(); ++i)
+                if (m_fluid.contains(c.particles.material[i])) m_ids.push_back(std::uint32_t(i));
             m_mac.rebuild(fluid_positions(c.particles), Kernel::support);
+        }
         label_cells(m_mac, c.colliders, double(c.time) + double(dt));
         if (bodies.walls) bodies.wall_cells = bodies.walls->mark_solid_cells(m_mac, c.particles);
         if (bodies.coupled) bodies.cells = bodies.coupled->mark_solid_cells(m_mac, c.particles);
@@ -253,7 +262,7 @@ private:
     /// arrays where it does not run).
     std::array<std::vector<T>, dim> project(const ParticleSet<T, dim>& p, T dt, ProjectionStats& stats, Bodies& bodies) {
         std::vector<T> surface, rho;
-        if (m_settings.volume_correction > 0 || m_settings.ghost_fluid) rho = cell_densities(m_mac, p, m_fluid);
+        if (m_settings.volume_correction > 0 || m_settings.ghost_fluid) rho = cell_densities(m_mac, p, ids());
         if (m_settings.ghost_fluid) {
             surface = surface_distances(m_mac, rho, m_density);
             demote_surface_cells(m_mac, surface);
@@ -262,7 +271,8 @@ private:
         const SolveReport r = bodies.coupled ? project_with_bodies(p, dt, surface, bodies, share)
                                              : project_pressure(m_mac, poisson_system(m_mac, surface), m_density, dt,
                                                                 m_settings.pressure_tolerance,
-                                                                m_settings.pressure_max_iterations, surface);
+                                                                m_settings.pressure_max_iterations, surface,
+                                                                m_settings.pressure_preconditioner);
         stats.pressure_iterations = r.iterations;
         stats.pressure_residual = r.residual;
         stats.note("pressure", r);
@@ -274,7 +284,8 @@ private:
         // The fluid alone (the bodies as walls): the correction moves only the liquid's particles.
         const PoissonSystem poisson = poisson_system(m_mac, surface, bodies.coupled ? &share : nullptr);
         SolveReport v;
-        correction = volume_correction_velocity(m_mac, poisson, source, 1e-3, m_settings.pressure_max_iterations, surface, v);
+        correction = volume_correction_velocity(m_mac, poisson, source, 1e-3, m_settings.pressure_max_iterations, surface, v,
+                                                m_settings.pressure_preconditioner);
         stats.note("volume correction", v);
         return correction;
     }
@@ -288,7 +299,8 @@ private:
         SolidFaces<dim> solid = bodies.coupled->solid_faces(m_mac, p, bodies.cells, m_density, bodies.liquid_u, share, open);
         const PoissonSystem poisson = poisson_system(m_mac, surface, &share, &open);
         const SolveReport r = project_coupled(m_mac, poisson, share, solid, m_density, dt, m_settings.pressure_tolerance,
-                                              m_settings.pressure_max_iterations, surface);
+                                              m_settings.pressure_max_iterations, surface,
+                                              m_settings.pressure_preconditioner);
         bodies.coupled->write_back(solid);
         bodies.held = bodies.coupled->set_body_velocities(m_mac, bodies.cells);
         return r;
@@ -330,11 +342,11 @@ private:
         const double t = double(c.time);
         if (correction[0].empty())
             return advect_particles(c.particles, c.materials, m_mac, m_mac.u, m_plan, c.colliders, m_settings.advection, t,
-                                    dt, m_fluid);
+                                    dt, ids());
         for (int a = 0; a < dim; ++a)
             for (std::size_t i = 0; i < m_mac.size(); ++i) correction[a][i] += m_mac.u[a][i];
         return advect_particles(c.particles, c.materials, m_mac, correction, m_plan, c.colliders, m_settings.advection, t,
-                                dt, m_fluid);
+                                dt, ids());
     }
 
     StepPlan<T, dim> m_plan;
@@ -342,6 +354,7 @@ private:
     MaterialMask m_fluid;
     T m_density, m_viscosity;
     MacGrid<T, dim> m_mac;
+    std::vector<std::uint32_t> m_ids;  ///< the fluid's particles (when it owns only some materials)
     ProjectionStats m_last, m_worst;
 };
 
