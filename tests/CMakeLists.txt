@@ -13,6 +13,7 @@ add_executable(matpoint_tests
   p2g/test_transfer_paths.cpp
   p2g/test_particles_to_mac.cpp
   grid_update/test_multigrid.cpp
+  grid_update/test_cut_cells.cpp
   grid_update/test_pressure_projection.cpp
   grid_update/test_viscosity.cpp
   g2p/test_grid_to_particles.cpp

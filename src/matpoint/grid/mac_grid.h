@@ -157,6 +157,9 @@ public:
     std::array<std::vector<T>, dim> u_old;           ///< u after P2G, before forces (FLIP)
     std::array<std::vector<T>, dim> weight;          ///< transferred mass on the face [kg]
     std::array<std::vector<FaceKind>, dim> kind;
+    /// Faces wholly inside a collider (grid_update/cut_cells.h), walls whatever their cells'
+    /// labels; empty: none. Cleared by rebuild.
+    std::array<std::vector<std::uint8_t>, dim> closed;
 
 private:
     /// Block keys (sorted, unique) to their index: open addressing, linear probing.
@@ -203,7 +206,7 @@ private:
             FaceKind k;
             if (solids == 2)
                 k = FaceKind::inside;
-            else if (solids == 1)
+            else if (solids == 1 || (!closed[a].empty() && closed[a][i]))
                 k = FaceKind::wall;
             else if (lo == CellLabel::fluid || hi == CellLabel::fluid)
                 k = FaceKind::fluid;
@@ -335,6 +338,7 @@ private:
             u_old[a].assign(n, T(0));
             weight[a].assign(n, T(0));
             kind[a].assign(n, FaceKind::air);
+            closed[a].clear();
         }
     }
 

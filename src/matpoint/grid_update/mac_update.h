@@ -5,9 +5,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
 
 #include "matpoint/colliders/collider.h"
 #include "matpoint/grid/mac_grid.h"
@@ -18,8 +20,9 @@
 
 namespace matpoint {
 
-/// Labels: solid outside the domain and where a collider's signed distance at the cell centre is
-/// negative; fluid where a particle is; air elsewhere. Then classifies the faces.
+/// Labels: solid outside the domain; fluid where a particle is (also where a collider covers the
+/// cell's centre: a cut cell, grid_update/cut_cells.h); solid where a collider's signed distance
+/// at the centre of a cell without particles is negative; air elsewhere. Then classifies the faces.
 template <class T, int dim>
 void label_cells(MacGrid<T, dim>& mac, const std::vector<Collider<dim>>& colliders, double t) {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mac.size(), 1024), [&](const tbb::blocked_range<std::size_t>& r) {
@@ -28,10 +31,10 @@ void label_cells(MacGrid<T, dim>& mac, const std::vector<Collider<dim>>& collide
             bool solid = false;
             for (const Collider<dim>& c : colliders)
                 if (c.phi(mac.cell_centre(mac.coords(i)).template cast<double>(), t) < 0) solid = true;
-            if (solid)
-                mac.label[i] = CellLabel::solid;
-            else if (mac.holds_particle(i))
+            if (mac.holds_particle(i))
                 mac.label[i] = CellLabel::fluid;
+            else if (solid)
+                mac.label[i] = CellLabel::solid;
         }
     });
     mac.classify_faces();
@@ -41,25 +44,28 @@ void label_cells(MacGrid<T, dim>& mac, const std::vector<Collider<dim>>& collide
 /// the face centre for collider cells (u.n = u_solid.n).
 template <class T, int dim>
 void set_wall_velocities(MacGrid<T, dim>& mac, const std::vector<Collider<dim>>& colliders, double t) {
-    for (int a = 0; a < dim; ++a)
-        for (std::size_t i = 0; i < mac.size(); ++i) {
-            if (mac.kind[a][i] != FaceKind::wall) continue;
-            T u = T(0);
-            const Vec<double, dim> xf = mac.face_centre(mac.coords(i), a).template cast<double>();
-            for (const Collider<dim>& c : colliders)
-                if (c.phi(xf, t) < 0.5 * double(mac.dx())) u = T(c.velocity_at(xf, t)[a]);
-            mac.u[a][i] = u;
-        }
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mac.size(), 1024), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (int a = 0; a < dim; ++a)
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                if (mac.kind[a][i] != FaceKind::wall) continue;
+                T u = T(0);
+                const Vec<double, dim> xf = mac.face_centre(mac.coords(i), a).template cast<double>();
+                for (const Collider<dim>& c : colliders)
+                    if (c.phi(xf, t) < 0.5 * double(mac.dx())) u = T(c.velocity_at(xf, t)[a]);
+                mac.u[a][i] = u;
+            }
+    });
 }
 
 /// Gravity on the fluid faces.
 template <class T, int dim>
 void apply_mac_gravity(MacGrid<T, dim>& mac, const Vec<T, dim>& g, T dt) {
-    for (int a = 0; a < dim; ++a) {
-        if (g[a] == T(0)) continue;
-        for (std::size_t i = 0; i < mac.size(); ++i)
-            if (mac.kind[a][i] == FaceKind::fluid) mac.u[a][i] += dt * g[a];
-    }
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mac.size(), 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (int a = 0; a < dim; ++a)
+            if (g[a] != T(0))
+                for (std::size_t i = r.begin(); i != r.end(); ++i)
+                    if (mac.kind[a][i] == FaceKind::fluid) mac.u[a][i] += dt * g[a];
+    });
 }
 
 /// Extrapolates face velocities from the known faces (`known` per component: fluid faces with
@@ -69,36 +75,34 @@ void apply_mac_gravity(MacGrid<T, dim>& mac, const Vec<T, dim>& g, T dt) {
 /// known: one std::vector<std::uint8_t> per component (std::array of dim), updated in place.
 template <class T, int dim, class Known>
 void extrapolate_velocities(MacGrid<T, dim>& mac, Known& known, int layers) {
-    std::vector<T> next;
-    std::vector<std::uint8_t> newly;
+    std::vector<T> value(mac.size());
+    std::vector<std::uint8_t> newly(mac.size());
+    const tbb::blocked_range<std::size_t> cells(0, mac.size(), 2048);
     for (int a = 0; a < dim; ++a) {
         auto& u = mac.u[a];
         auto& k = known[a];
         for (int layer = 0; layer < layers; ++layer) {
-            next = u;
-            newly.assign(mac.size(), 0);
-            bool any = false;
-            for (std::size_t i = 0; i < mac.size(); ++i) {
-                if (k[i]) continue;
-                T sum = T(0);
-                int n = 0;
-                for (int b = 0; b < dim; ++b)
-                    for (int s = 0; s < 2; ++s) {
-                        const std::int32_t j = mac.neighbour(i, b, s);
-                        if (j >= 0 && k[std::size_t(j)]) {
-                            sum += u[std::size_t(j)];
-                            ++n;
+            // Pass 1 reads u and k only; pass 2 writes the new ring: the same for any thread count.
+            const std::size_t any = tbb::parallel_reduce(cells, std::size_t(0), [&](const tbb::blocked_range<std::size_t>& r, std::size_t count) {
+                for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                    newly[i] = 0;
+                    if (k[i]) continue;
+                    T sum = T(0);
+                    int n = 0;
+                    for (int b = 0; b < dim; ++b)
+                        for (int s = 0; s < 2; ++s) {
+                            const std::int32_t j = mac.neighbour(i, b, s);
+                            if (j >= 0 && k[std::size_t(j)]) sum += u[std::size_t(j)], ++n;
                         }
-                    }
-                if (n > 0) {
-                    next[i] = sum / T(n);
-                    newly[i] = 1;
-                    any = true;
+                    if (n > 0) value[i] = sum / T(n), newly[i] = 1, ++count;
                 }
-            }
-            for (std::size_t i = 0; i < mac.size(); ++i)
-                if (newly[i]) u[i] = next[i], k[i] = 1;
-            if (!any) break;
+                return count;
+            }, std::plus<>());
+            if (any == 0) break;
+            tbb::parallel_for(cells, [&](const tbb::blocked_range<std::size_t>& r) {
+                for (std::size_t i = r.begin(); i != r.end(); ++i)
+                    if (newly[i]) u[i] = value[i], k[i] = 1;
+            });
         }
     }
 }

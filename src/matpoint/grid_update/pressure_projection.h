@@ -24,9 +24,12 @@
 #include <optional>
 #include <vector>
 
+#include <tbb/parallel_for.h>
+
 #include "matpoint/core/pcg.h"
 #include "matpoint/core/settings.h"
 #include "matpoint/grid/mac_grid.h"
+#include "matpoint/grid_update/cut_cells.h"
 #include "matpoint/grid_update/multigrid.h"
 #include "matpoint/grid_update/poisson_system.h"
 
@@ -195,32 +198,51 @@ std::array<std::vector<T>, dim> pressure_face_change(const MacGrid<T, dim>& mac,
     };
     std::array<std::vector<T>, dim> du;
     // -(q_hi - q_lo); across the free surface the air side is the ghost value q (theta - 1) / theta.
-    for (int a = 0; a < dim; ++a) {
-        du[a].assign(mac.size(), T(0));
-        for (std::size_t i = 0; i < mac.size(); ++i) {
-            if (mac.kind[a][i] != FaceKind::fluid) continue;
-            const std::int32_t lo = mac.neighbour(i, a, 0);
-            const bool hi_fluid = mac.label[i] == CellLabel::fluid;
-            const bool lo_fluid = lo >= 0 && mac.label[std::size_t(lo)] == CellLabel::fluid;
-            double q_hi = q_of(std::int32_t(i)), q_lo = q_of(lo);
-            if (hi_fluid && !lo_fluid) q_lo = q_hi * (1.0 - 1.0 / surface_theta(surface, i, lo));
-            if (lo_fluid && !hi_fluid) q_hi = q_lo * (1.0 - 1.0 / surface_theta(surface, std::size_t(lo), std::int32_t(i)));
-            du[a][i] = T(-(q_hi - q_lo));
-        }
-    }
+    for (int a = 0; a < dim; ++a) du[a].assign(mac.size(), T(0));
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mac.size(), 2048), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (int a = 0; a < dim; ++a)
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                if (mac.kind[a][i] != FaceKind::fluid) continue;
+                const std::int32_t lo = mac.neighbour(i, a, 0);
+                const bool hi_fluid = mac.label[i] == CellLabel::fluid;
+                const bool lo_fluid = lo >= 0 && mac.label[std::size_t(lo)] == CellLabel::fluid;
+                double q_hi = q_of(std::int32_t(i)), q_lo = q_of(lo);
+                if (hi_fluid && !lo_fluid) q_lo = q_hi * (1.0 - 1.0 / surface_theta(surface, i, lo));
+                if (lo_fluid && !hi_fluid) q_hi = q_lo * (1.0 - 1.0 / surface_theta(surface, std::size_t(lo), std::int32_t(i)));
+                du[a][i] = T(-(q_hi - q_lo));
+            }
+    });
     return du;
 }
 
-/// Projects the fluid face velocities: afterwards div u = 0 on the fluid cells to the tolerance.
-/// Writes mac.pressure [Pa] (rho: the fluid density). P: poisson_system(mac, surface).
+/// Net volume flux out of cell i per unit face area [m/s], sum_a F(upper face) - F(lower face), with
+/// F = A_f u + (1 - A_f) u_solid on faces a collider cuts (cut, may be null: F = u).
+template <class T, int dim>
+double cell_outflow(const MacGrid<T, dim>& mac, std::size_t i, const CutFaces<T, dim>* cut) {
+    if (!cut || !cut->any) return cell_divergence(mac, i) * double(mac.dx());
+    double d = 0;
+    for (int a = 0; a < dim; ++a) {
+        const std::int32_t up = mac.neighbour(i, a, 1);
+        if (up >= 0) d += cut->flux(a, std::size_t(up), double(mac.u[a][std::size_t(up)]));
+        d -= cut->flux(a, i, double(mac.u[a][i]));
+    }
+    return d;
+}
+
+/// Projects the fluid face velocities: afterwards div u = 0 on the fluid cells to the tolerance
+/// (the cut-cell flux where cut is given). Writes mac.pressure [Pa] (rho: the fluid density).
+/// P: poisson_system(mac, surface), with &cut->open as the shares where cut is given.
 template <class T, int dim>
 SolveReport project_pressure(MacGrid<T, dim>& mac, const PoissonSystem& P, T rho, T dt, double tolerance,
                              int max_iterations = 2000, const std::vector<T>& surface = {},
-                             PressurePreconditioner kind = PressurePreconditioner::multigrid) {
+                             PressurePreconditioner kind = PressurePreconditioner::multigrid,
+                             const CutFaces<T, dim>* cut = nullptr) {
     const std::size_t n = P.cell.size();
     const double dx = double(mac.dx());
     std::vector<double> b(n);
-    for (std::size_t k = 0; k < n; ++k) b[k] = -dx * cell_divergence(mac, std::size_t(P.cell[k]));
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t k = r.begin(); k != r.end(); ++k) b[k] = -cell_outflow(mac, std::size_t(P.cell[k]), cut);
+    });
     P.make_compatible(b);
     std::vector<double> q;
     const SolveReport rep = solve_poisson(mac, P, kind, b, q, tolerance, max_fluid_face_speed(mac), max_iterations);

@@ -18,6 +18,8 @@
 #include <cstdint>
 #include <vector>
 
+#include <tbb/parallel_for.h>
+
 #include "matpoint/core/pcg.h"
 #include "matpoint/grid/mac_grid.h"
 
@@ -37,14 +39,16 @@ struct ViscositySystem {
 
     /// y = A x: diag x - c sum of the unknown neighbours.
     void multiply(const std::vector<double>& x, std::vector<double>& y) const {
-        for (std::size_t k = 0; k < face.size(); ++k) {
-            double v = diag[k] * x[k];
-            for (int m = 0; m < width; ++m) {
-                const std::int32_t j = neighbours[k * std::size_t(width) + std::size_t(m)];
-                if (j >= 0) v -= c * x[std::size_t(j)];
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, face.size(), 2048), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t k = r.begin(); k != r.end(); ++k) {
+                double v = diag[k] * x[k];
+                for (int m = 0; m < width; ++m) {
+                    const std::int32_t j = neighbours[k * std::size_t(width) + std::size_t(m)];
+                    if (j >= 0) v -= c * x[std::size_t(j)];
+                }
+                y[k] = v;
             }
-            y[k] = v;
-        }
+        });
     }
 };
 
@@ -60,28 +64,30 @@ ViscositySystem<dim> viscosity_system(const MacGrid<T, dim>& mac, int a, double 
     S.neighbours.assign(n * std::size_t(S.width), -1);
     S.diag.assign(n, 1.0);
     S.b.resize(n);
-    for (std::size_t k = 0; k < n; ++k) {
-        const std::size_t i = std::size_t(S.face[k]);
-        S.b[k] = double(mac.u[a][i]);
-        S.scale = std::max(S.scale, std::abs(S.b[k]));
-        for (int d = 0; d < dim; ++d)
-            for (int s = 0; s < 2; ++s) {
-                const std::int32_t j = mac.neighbour(i, d, s);
-                if (j < 0) continue;
-                const FaceKind kind = mac.kind[a][std::size_t(j)];
-                if (held && !held->empty() && (*held)[std::size_t(j)]) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t k = r.begin(); k != r.end(); ++k) {
+            const std::size_t i = std::size_t(S.face[k]);
+            S.b[k] = double(mac.u[a][i]);
+            for (int d = 0; d < dim; ++d)
+                for (int s = 0; s < 2; ++s) {
+                    const std::int32_t j = mac.neighbour(i, d, s);
+                    if (j < 0) continue;
+                    const FaceKind kind = mac.kind[a][std::size_t(j)];
+                    if (held && !held->empty() && (*held)[std::size_t(j)]) {
+                        S.diag[k] += c;
+                        S.b[k] += c * double(mac.u[a][std::size_t(j)]);
+                        continue;
+                    }
+                    if (kind == FaceKind::inside && !no_slip) continue;
                     S.diag[k] += c;
-                    S.b[k] += c * double(mac.u[a][std::size_t(j)]);
-                    continue;
+                    if (kind == FaceKind::fluid)
+                        S.neighbours[k * std::size_t(S.width) + std::size_t(2 * d + s)] = unknown[std::size_t(j)];
+                    else if (kind != FaceKind::inside)
+                        S.b[k] += c * double(mac.u[a][std::size_t(j)]);
                 }
-                if (kind == FaceKind::inside && !no_slip) continue;
-                S.diag[k] += c;
-                if (kind == FaceKind::fluid)
-                    S.neighbours[k * std::size_t(S.width) + std::size_t(2 * d + s)] = unknown[std::size_t(j)];
-                else if (kind != FaceKind::inside)
-                    S.b[k] += c * double(mac.u[a][std::size_t(j)]);
-            }
-    }
+        }
+    });
+    for (std::size_t k = 0; k < n; ++k) S.scale = std::max(S.scale, std::abs(double(mac.u[a][std::size_t(S.face[k])])));
     return S;
 }
 

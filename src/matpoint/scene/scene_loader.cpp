@@ -366,10 +366,18 @@ SceneSpec<T, dim> parse(json scene, const std::string& file) {
 
 // ---- build: SceneSpec -> a started Simulation -------------------------------------------------
 
-/// The samples of a projection liquid outside every MPM body: the liquid makes room for the
-/// bodies placed in it (a block floating in a tank is written as a tank full of water and a block).
+/// The samples of a projection liquid outside every MPM body and every collider (as placed at
+/// t = 0): the liquid makes room for what is placed in it (a block floating in a tank is written
+/// as a tank full of water and a block; a tank with a curved wall as a full box and a collider).
 template <class T, int dim>
-std::vector<Vec<double, dim>> outside_mpm_bodies(const SceneSpec<T, dim>& spec, std::vector<Vec<double, dim>> xs) {
+std::vector<Vec<double, dim>> outside_bodies_and_colliders(const SceneSpec<T, dim>& spec, std::vector<Vec<double, dim>> xs) {
+    for (const ColliderSpec<dim>& c : spec.colliders) {
+        const std::vector<char> in = c.shape.inside(xs);
+        std::size_t k = 0;
+        for (std::size_t i = 0; i < xs.size(); ++i)
+            if (!in[i]) xs[k++] = xs[i];
+        xs.resize(k);
+    }
     for (const BodySpec<dim>& other : spec.bodies) {
         if (spec.materials[std::size_t(other.material)].projection()) continue;
         const std::vector<char> in = other.shape.inside(xs);
@@ -383,7 +391,7 @@ std::vector<Vec<double, dim>> outside_mpm_bodies(const SceneSpec<T, dim>& spec, 
 
 /// Samples body b into particles: volumes exact (V_p = shape volume / N, so body mass = density x
 /// volume), velocities v + omega x (x - centre), J from the hydrostatic start where asked. A
-/// projection liquid's samples inside MPM bodies are dropped (after V_p is set).
+/// projection liquid's samples inside MPM bodies and colliders are dropped (after V_p is set).
 template <class T, int dim>
 void add_particles(const SceneSpec<T, dim>& spec, const BodySpec<dim>& body, Simulation<T, dim>& sim) {
     const std::string& file = spec.info.file;
@@ -398,7 +406,7 @@ void add_particles(const SceneSpec<T, dim>& spec, const BodySpec<dim>& body, Sim
     if (!(volume > 0)) volume = double(xs.size()) * std::pow(spec.dx, dim) / body.particles_per_cell;
     const double Vp = volume / double(xs.size());
     const Material<T, dim>& material = sim.materials()[std::size_t(body.material)];
-    if (material.projection()) xs = outside_mpm_bodies(spec, std::move(xs));
+    if (material.projection()) xs = outside_bodies_and_colliders(spec, std::move(xs));
     Vec<double, dim> centre = Vec<double, dim>::Zero();
     for (const auto& x : xs) centre += x;
     centre /= double(xs.size());

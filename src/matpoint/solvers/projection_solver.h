@@ -16,6 +16,7 @@
 #include "matpoint/core/stage_times.h"
 #include "matpoint/g2p/mac_to_particles.h"
 #include "matpoint/grid/mac_grid.h"
+#include "matpoint/grid_update/cut_cells.h"
 #include "matpoint/grid_update/mac_update.h"
 #include "matpoint/grid_update/pressure_projection.h"
 #include "matpoint/grid_update/viscosity.h"
@@ -147,7 +148,7 @@ private:
                 StageTimer timer(c.times.grid);  // (2)
                 set_boundary_velocities<Kernel>(c, dt, bodies);
                 apply_forces(dt, stats, bodies);
-                correction = project(c.particles, dt, stats, bodies);
+                correction = project(c, dt, stats, bodies);
                 if (bodies.coupled) keep_liquid_velocities(bodies);
                 extrapolate<Kernel>(false, bodies.held);
             }
@@ -187,6 +188,11 @@ private:
             m_mac.rebuild(fluid_positions(c.particles), Kernel::support);
         }
         label_cells(m_mac, c.colliders, double(c.time) + double(dt));
+        m_cut = cut_faces(m_mac, c.colliders, double(c.time) + double(dt));
+        if (m_cut.any) {
+            m_mac.closed = m_cut.closed();
+            m_mac.classify_faces();
+        }
         if (bodies.walls) bodies.wall_cells = bodies.walls->mark_solid_cells(m_mac, c.particles);
         if (bodies.coupled) bodies.cells = bodies.coupled->mark_solid_cells(m_mac, c.particles);
     }
@@ -260,19 +266,26 @@ private:
 
     /// The pressure projection, then the volume correction's advection-only velocity (empty
     /// arrays where it does not run).
-    std::array<std::vector<T>, dim> project(const ParticleSet<T, dim>& p, T dt, ProjectionStats& stats, Bodies& bodies) {
+    std::array<std::vector<T>, dim> project(const StepContext<T, dim>& c, T dt, ProjectionStats& stats, Bodies& bodies) {
+        const ParticleSet<T, dim>& p = c.particles;
         std::vector<T> surface, rho;
-        if (m_settings.volume_correction > 0 || m_settings.ghost_fluid) rho = cell_densities(m_mac, p, ids());
+        if (m_settings.volume_correction > 0 || m_settings.ghost_fluid) {
+            rho = cell_densities(m_mac, p, ids());
+            divide_by_open_kernel_weight(m_mac, m_cut, c.colliders, double(c.time) + double(dt), rho);
+        }
         if (m_settings.ghost_fluid) {
             surface = surface_distances(m_mac, rho, m_density);
             demote_surface_cells(m_mac, surface);
         }
-        std::array<std::vector<T>, dim> share;  // the fluid's share of each face (two-way)
+        // The fluid's share of each face: the colliders' open fraction (cut cells), times the
+        // bodies' fluid share where they couple two-way.
+        std::array<std::vector<T>, dim> share;
+        const CutFaces<T, dim>* cut = m_cut.any ? &m_cut : nullptr;
         const SolveReport r = bodies.coupled ? project_with_bodies(p, dt, surface, bodies, share)
-                                             : project_pressure(m_mac, poisson_system(m_mac, surface), m_density, dt,
-                                                                m_settings.pressure_tolerance,
+                                             : project_pressure(m_mac, poisson_system(m_mac, surface, cut ? &m_cut.open : nullptr),
+                                                                m_density, dt, m_settings.pressure_tolerance,
                                                                 m_settings.pressure_max_iterations, surface,
-                                                                m_settings.pressure_preconditioner);
+                                                                m_settings.pressure_preconditioner, cut);
         stats.pressure_iterations = r.iterations;
         stats.pressure_residual = r.residual;
         stats.note("pressure", r);
@@ -282,7 +295,8 @@ private:
         const std::vector<T> source = volume_correction_source(rho, dt, any);
         if (!any) return correction;
         // The fluid alone (the bodies as walls): the correction moves only the liquid's particles.
-        const PoissonSystem poisson = poisson_system(m_mac, surface, bodies.coupled ? &share : nullptr);
+        const PoissonSystem poisson =
+            poisson_system(m_mac, surface, bodies.coupled ? &share : cut ? &m_cut.open : nullptr);
         SolveReport v;
         correction = volume_correction_velocity(m_mac, poisson, source, 1e-3, m_settings.pressure_max_iterations, surface, v,
                                                 m_settings.pressure_preconditioner);
@@ -297,6 +311,9 @@ private:
                                     std::array<std::vector<T>, dim>& share) {
         std::vector<char> open;
         SolidFaces<dim> solid = bodies.coupled->solid_faces(m_mac, p, bodies.cells, m_density, bodies.liquid_u, share, open);
+        if (m_cut.any)  // static colliders' cut faces (a moving collider's flux through them is not modelled here)
+            for (int a = 0; a < dim; ++a)
+                for (std::size_t i = 0; i < m_mac.size(); ++i) share[a][i] *= m_cut.open[a][i];
         const PoissonSystem poisson = poisson_system(m_mac, surface, &share, &open);
         const SolveReport r = project_coupled(m_mac, poisson, share, solid, m_density, dt, m_settings.pressure_tolerance,
                                               m_settings.pressure_max_iterations, surface,
@@ -327,6 +344,8 @@ private:
                     const CellLabel l = m_mac.label[std::size_t(j)];
                     if (l == CellLabel::air || (l == CellLabel::solid && m_mac.in_domain(m_mac.coords(std::size_t(j)))))
                         interior = false;
+                    const std::size_t face = side ? std::size_t(j) : i;  // a cut cell is part collider
+                    if (m_cut.any && m_cut.open[a][face] < T(1)) interior = false;
                 }
             const T excess = rho[i] / m_density - T(1);
             if (excess > T(0) || interior) {
@@ -355,6 +374,7 @@ private:
     T m_density, m_viscosity;
     MacGrid<T, dim> m_mac;
     std::vector<std::uint32_t> m_ids;  ///< the fluid's particles (when it owns only some materials)
+    CutFaces<T, dim> m_cut;            ///< the colliders' open fractions of this step's faces
     ProjectionStats m_last, m_worst;
 };
 
