@@ -14,7 +14,7 @@
 #include <cmath>
 #include <vector>
 
-#include <tbb/parallel_for.h>
+#include "matpoint/core/parallel.h"
 
 namespace matpoint {
 
@@ -47,7 +47,7 @@ SolveReport pcg(Multiply&& multiply, Precondition&& precondition, const std::vec
     const std::size_t chunks = (n + chunk - 1) / chunk;
     std::vector<double> partial(chunks);
     auto over_chunks = [&](auto&& f) {  // f(begin, end) -> double, per chunk, into partial
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks, 1), [&](const tbb::blocked_range<std::size_t>& range) {
+        parallel_ranges(chunks, 1, [&](const tbb::blocked_range<std::size_t>& range) {
             for (std::size_t c = range.begin(); c != range.end(); ++c) partial[c] = f(c * chunk, std::min(n, (c + 1) * chunk));
         });
     };
@@ -72,7 +72,7 @@ SolveReport pcg(Multiply&& multiply, Precondition&& precondition, const std::vec
         return sum;
     };
     auto update = [&](auto&& f) {  // f(i) for every entry, in parallel
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, chunk), [&](const tbb::blocked_range<std::size_t>& range) {
+        parallel_ranges(n, chunk, [&](const tbb::blocked_range<std::size_t>& range) {
             for (std::size_t i = range.begin(); i != range.end(); ++i) f(i);
         });
     };

@@ -19,6 +19,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include "matpoint/core/parallel.h"
 #include "matpoint/core/types.h"
 #include "matpoint/grid/morton.h"
 
@@ -82,14 +83,31 @@ public:
     /// cell and face data. Deterministic: the result depends on x alone, never on the threads.
     void rebuild(const std::vector<Vec<T, dim>>& x, int reach) {
         std::vector<std::uint64_t> keys(x.size());
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, x.size(), 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+        parallel_ranges(x.size(), 8192, [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t i = r.begin(); i != r.end(); ++i) keys[i] = block_key(cell_of(x[i]));
         });
-        std::vector<std::uint64_t> seeds;  // the blocks that hold a position
-        for (std::uint64_t k : keys)
-            if (seeds.empty() || seeds.back() != k) seeds.push_back(k);
-        std::sort(seeds.begin(), seeds.end());
-        seeds.erase(std::unique(seeds.begin(), seeds.end()), seeds.end());
+        // The blocks that hold a position: most held one at the last rebuild (found in its table,
+        // already in order), the few others are sorted and merged in (a sort of every
+        // position's key was a twentieth of the step, measured).
+        std::vector<char> again(m_block_keys.size(), 0);
+        std::vector<std::uint64_t> fresh, seeds;
+        std::uint64_t previous = ~0ull;
+        for (std::uint64_t k : keys) {
+            if (k == previous) continue;
+            previous = k;
+            const std::int32_t b = m_table.find(k);
+            if (b >= 0)
+                again[std::size_t(b)] = 1;
+            else
+                fresh.push_back(k);
+        }
+        std::sort(fresh.begin(), fresh.end());
+        fresh.erase(std::unique(fresh.begin(), fresh.end()), fresh.end());
+        for (std::size_t b = 0; b < m_block_keys.size(); ++b)
+            if (again[b]) seeds.push_back(m_block_keys[b]);
+        const std::size_t kept = seeds.size();
+        seeds.insert(seeds.end(), fresh.begin(), fresh.end());
+        std::inplace_merge(seeds.begin(), seeds.begin() + std::ptrdiff_t(kept), seeds.end());
         const BlockTable seed_table(seeds);
         std::vector<std::uint64_t> occupied(seeds.size(), 0);  // bit l: local cell l holds a position
         std::vector<std::int32_t> seed_of(x.size());
@@ -145,7 +163,7 @@ public:
 
     /// Sets kind[a] for every face from the cell labels.
     void classify_faces() {
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, size(), 1024), [&](const tbb::blocked_range<std::size_t>& r) {
+        parallel_ranges(size(), 8192, [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t i = r.begin(); i != r.end(); ++i) classify_faces_of(i);
         });
     }
@@ -265,6 +283,7 @@ private:
         std::sort(keys.begin(), keys.end());
         keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
         m_table = BlockTable(keys);
+        m_block_keys = keys;
         const std::size_t nb = keys.size();
         m_block_coords.resize(nb);
         m_occupied.assign(nb, 0);
@@ -272,7 +291,7 @@ private:
             m_block_coords[b] = decode(keys[b]) * block_width - IVec<dim>::Constant(padding);
         for (std::size_t s = 0; s < seeds.size(); ++s) m_occupied[std::size_t(m_table.find(seeds[s]))] = occupied[s];
         m_block_neighbours.assign(nb * std::size_t(colours), -1);
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb, 64), [&](const tbb::blocked_range<std::size_t>& r) {
+        parallel_ranges(nb, 256, [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t b = r.begin(); b != r.end(); ++b) {
                 const IVec<dim> c = decode(keys[b]);
                 for (int k = 0; k < colours; ++k) {
@@ -309,7 +328,7 @@ private:
         const std::size_t n = block_count() * std::size_t(cells_per_block);
         m_coords.resize(n);
         m_neighbours.resize(n * 2 * dim);
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, block_count(), 16), [&](const tbb::blocked_range<std::size_t>& r) {
+        parallel_ranges(block_count(), 64, [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t b = r.begin(); b != r.end(); ++b)
                 for (int l = 0; l < cells_per_block; ++l) {
                     const std::size_t i = b * cells_per_block + std::size_t(l);
@@ -346,6 +365,7 @@ private:
     T m_dx = T(1);
     IVec<dim> m_cells = IVec<dim>::Ones();
     BlockTable m_table;
+    std::vector<std::uint64_t> m_block_keys;       ///< Morton keys of the blocks (sorted)
     std::vector<IVec<dim>> m_block_coords;         ///< first cell of each block
     std::vector<std::uint64_t> m_occupied;         ///< per block: bit l, local cell l holds a position
     std::vector<std::int32_t> m_block_neighbours;  ///< 3^dim per block

@@ -19,6 +19,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include "matpoint/core/parallel.h"
 #include "matpoint/colliders/collider.h"
 #include "matpoint/grid/mac_grid.h"
 
@@ -79,7 +80,7 @@ CutFaces<T, dim> cut_faces(const MacGrid<T, dim>& mac, const std::vector<Collide
         return p;
     };
     std::vector<std::uint8_t> cut_cell(mac.size(), 0);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mac.size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
+    parallel_ranges(mac.size(), 1024, [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
             const IVec<dim>& g = mac.coords(i);
             const double centre = phi(mac.cell_centre(g).template cast<double>());
@@ -123,7 +124,7 @@ std::vector<double> open_cell_fractions(const MacGrid<T, dim>& mac, const CutFac
     std::vector<double> f(mac.size(), 1.0);
     if (!cut.any) return f;
     const double dx = double(mac.dx());
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mac.size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
+    parallel_ranges(mac.size(), 1024, [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
             bool is_cut = false;
             for (int a = 0; a < dim; ++a) {
@@ -161,7 +162,7 @@ void divide_by_open_kernel_weight(const MacGrid<T, dim>& mac, const CutFaces<T, 
     const std::vector<double> open = open_cell_fractions(mac, cut, colliders, t);
     constexpr std::array<double, 3> K{1.0 / 6, 2.0 / 3, 1.0 / 6};
     std::vector<T> out(rho.size());
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mac.size(), 1024), [&](const tbb::blocked_range<std::size_t>& r) {
+    parallel_ranges(mac.size(), 4096, [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
             double W = 0;
             const int n = dim == 2 ? 9 : 27;

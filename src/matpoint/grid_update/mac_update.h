@@ -11,6 +11,7 @@
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
 
+#include "matpoint/core/parallel.h"
 #include "matpoint/colliders/collider.h"
 #include "matpoint/grid/mac_grid.h"
 #include "matpoint/grid/mac_stencil.h"
@@ -25,7 +26,7 @@ namespace matpoint {
 /// at the centre of a cell without particles is negative; air elsewhere. Then classifies the faces.
 template <class T, int dim>
 void label_cells(MacGrid<T, dim>& mac, const std::vector<Collider<dim>>& colliders, double t) {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mac.size(), 1024), [&](const tbb::blocked_range<std::size_t>& r) {
+    parallel_ranges(mac.size(), 4096, [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
             if (mac.label[i] == CellLabel::solid) continue;
             bool solid = false;
@@ -44,7 +45,7 @@ void label_cells(MacGrid<T, dim>& mac, const std::vector<Collider<dim>>& collide
 /// the face centre for collider cells (u.n = u_solid.n).
 template <class T, int dim>
 void set_wall_velocities(MacGrid<T, dim>& mac, const std::vector<Collider<dim>>& colliders, double t) {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mac.size(), 1024), [&](const tbb::blocked_range<std::size_t>& r) {
+    parallel_ranges(mac.size(), 4096, [&](const tbb::blocked_range<std::size_t>& r) {
         for (int a = 0; a < dim; ++a)
             for (std::size_t i = r.begin(); i != r.end(); ++i) {
                 if (mac.kind[a][i] != FaceKind::wall) continue;
@@ -60,7 +61,7 @@ void set_wall_velocities(MacGrid<T, dim>& mac, const std::vector<Collider<dim>>&
 /// Gravity on the fluid faces.
 template <class T, int dim>
 void apply_mac_gravity(MacGrid<T, dim>& mac, const Vec<T, dim>& g, T dt) {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mac.size(), 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+    parallel_ranges(mac.size(), 16384, [&](const tbb::blocked_range<std::size_t>& r) {
         for (int a = 0; a < dim; ++a)
             if (g[a] != T(0))
                 for (std::size_t i = r.begin(); i != r.end(); ++i)
@@ -77,13 +78,13 @@ template <class T, int dim, class Known>
 void extrapolate_velocities(MacGrid<T, dim>& mac, Known& known, int layers) {
     std::vector<T> value(mac.size());
     std::vector<std::uint8_t> newly(mac.size());
-    const tbb::blocked_range<std::size_t> cells(0, mac.size(), 2048);
+    const tbb::blocked_range<std::size_t> cells(0, mac.size(), 8192);
     for (int a = 0; a < dim; ++a) {
         auto& u = mac.u[a];
         auto& k = known[a];
         for (int layer = 0; layer < layers; ++layer) {
             // Pass 1 reads u and k only; pass 2 writes the new ring: the same for any thread count.
-            const std::size_t any = tbb::parallel_reduce(cells, std::size_t(0), [&](const tbb::blocked_range<std::size_t>& r, std::size_t count) {
+            auto ring = [&](const tbb::blocked_range<std::size_t>& r, std::size_t count) {
                 for (std::size_t i = r.begin(); i != r.end(); ++i) {
                     newly[i] = 0;
                     if (k[i]) continue;
@@ -97,9 +98,11 @@ void extrapolate_velocities(MacGrid<T, dim>& mac, Known& known, int layers) {
                     if (n > 0) value[i] = sum / T(n), newly[i] = 1, ++count;
                 }
                 return count;
-            }, std::plus<>());
+            };
+            const std::size_t any = mac.size() <= cells.grainsize() ? ring(cells, 0)
+                                                                    : tbb::parallel_reduce(cells, std::size_t(0), ring, std::plus<>());
             if (any == 0) break;
-            tbb::parallel_for(cells, [&](const tbb::blocked_range<std::size_t>& r) {
+            parallel_ranges(mac.size(), cells.grainsize(), [&](const tbb::blocked_range<std::size_t>& r) {
                 for (std::size_t i = r.begin(); i != r.end(); ++i)
                     if (newly[i]) u[i] = value[i], k[i] = 1;
             });
@@ -129,7 +132,7 @@ template <class T, int dim>
 void divide_by_cell_volume_inside(const MacGrid<T, dim>& mac, std::vector<T>& rho) {
     T cell_volume = T(1);
     for (int a = 0; a < dim; ++a) cell_volume *= mac.dx();
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mac.size(), 1024), [&](const tbb::blocked_range<std::size_t>& r) {
+    parallel_ranges(mac.size(), 8192, [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
             double inside = 1;
             const IVec<dim>& g = mac.coords(i);

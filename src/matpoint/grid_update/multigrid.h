@@ -24,8 +24,8 @@
 #include <vector>
 
 #include <Eigen/Dense>
-#include <tbb/parallel_for.h>
 
+#include "matpoint/core/parallel.h"
 #include "matpoint/core/types.h"
 #include "matpoint/grid/morton.h"
 #include "matpoint/grid_update/poisson_system.h"
@@ -207,7 +207,7 @@ private:
     static void relax(const PoissonSystem& A, const std::vector<std::uint32_t>& rows, const std::vector<double>& b,
                       std::vector<double>& x) {
         const auto W = std::size_t(A.width);
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, rows.size(), 2048), [&](const tbb::blocked_range<std::size_t>& r) {
+        parallel_ranges(rows.size(), 4096, [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t e = r.begin(); e != r.end(); ++e) {
                 const std::size_t k = rows[e];
                 if (!(A.diag[k] > 0)) continue;
@@ -236,7 +236,7 @@ private:
         const Level& C = m_levels[l + 1];
         std::vector<double>& bc = m_b[l + 1];
         const auto W = std::size_t(L.A.width);
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, bc.size(), 512), [&](const tbb::blocked_range<std::size_t>& r) {
+        parallel_ranges(bc.size(), 2048, [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t I = r.begin(); I != r.end(); ++I) {
                 double sum = 0;
                 for (std::uint32_t e = C.child_start[I]; e < C.child_start[I + 1]; ++e) {
@@ -253,7 +253,7 @@ private:
         });
         cycle(l + 1);
         const std::vector<double>& xc = m_x[l + 1];
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, x.size(), 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+        parallel_ranges(x.size(), 8192, [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t k = r.begin(); k != r.end(); ++k) x[k] += over_correction * xc[std::size_t(L.parent[k])];
         });
         for (int s = 0; s < sweeps; ++s) relax(L.A, L.black, b, x), relax(L.A, L.red, b, x);

@@ -8,7 +8,7 @@
 #include <cstdint>
 #include <vector>
 
-#include <tbb/parallel_for.h>
+#include "matpoint/core/parallel.h"
 
 namespace matpoint {
 
@@ -45,7 +45,7 @@ struct PoissonSystem {
 
     /// y = A x (row by row in parallel: each row's sum in a fixed order).
     void multiply(const std::vector<double>& x, std::vector<double>& y) const {
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cell.size(), 2048), [&](const tbb::blocked_range<std::size_t>& r) {
+        parallel_ranges(cell.size(), 4096, [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t k = r.begin(); k != r.end(); ++k) {
                 double s = diag[k] * x[k];
                 for (int n = 0; n < width; ++n) {

@@ -26,6 +26,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include "matpoint/core/parallel.h"
 #include "matpoint/core/pcg.h"
 #include "matpoint/core/settings.h"
 #include "matpoint/grid/mac_grid.h"
@@ -199,7 +200,7 @@ std::array<std::vector<T>, dim> pressure_face_change(const MacGrid<T, dim>& mac,
     std::array<std::vector<T>, dim> du;
     // -(q_hi - q_lo); across the free surface the air side is the ghost value q (theta - 1) / theta.
     for (int a = 0; a < dim; ++a) du[a].assign(mac.size(), T(0));
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mac.size(), 2048), [&](const tbb::blocked_range<std::size_t>& r) {
+    parallel_ranges(mac.size(), 8192, [&](const tbb::blocked_range<std::size_t>& r) {
         for (int a = 0; a < dim; ++a)
             for (std::size_t i = r.begin(); i != r.end(); ++i) {
                 if (mac.kind[a][i] != FaceKind::fluid) continue;
@@ -240,7 +241,7 @@ SolveReport project_pressure(MacGrid<T, dim>& mac, const PoissonSystem& P, T rho
     const std::size_t n = P.cell.size();
     const double dx = double(mac.dx());
     std::vector<double> b(n);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048), [&](const tbb::blocked_range<std::size_t>& r) {
+    parallel_ranges(n, 8192, [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t k = r.begin(); k != r.end(); ++k) b[k] = -cell_outflow(mac, std::size_t(P.cell[k]), cut);
     });
     P.make_compatible(b);

@@ -20,6 +20,8 @@
 
 #include <tbb/parallel_for.h>
 
+#include "matpoint/core/parallel.h"
+
 #include "matpoint/core/pcg.h"
 #include "matpoint/grid/mac_grid.h"
 
@@ -39,7 +41,7 @@ struct ViscositySystem {
 
     /// y = A x: diag x - c sum of the unknown neighbours.
     void multiply(const std::vector<double>& x, std::vector<double>& y) const {
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, face.size(), 2048), [&](const tbb::blocked_range<std::size_t>& r) {
+        parallel_ranges(face.size(), 4096, [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t k = r.begin(); k != r.end(); ++k) {
                 double v = diag[k] * x[k];
                 for (int m = 0; m < width; ++m) {
@@ -64,7 +66,7 @@ ViscositySystem<dim> viscosity_system(const MacGrid<T, dim>& mac, int a, double 
     S.neighbours.assign(n * std::size_t(S.width), -1);
     S.diag.assign(n, 1.0);
     S.b.resize(n);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024), [&](const tbb::blocked_range<std::size_t>& r) {
+    parallel_ranges(n, 4096, [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t k = r.begin(); k != r.end(); ++k) {
             const std::size_t i = std::size_t(S.face[k]);
             S.b[k] = double(mac.u[a][i]);

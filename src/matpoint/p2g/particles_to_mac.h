@@ -15,6 +15,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include "matpoint/core/parallel.h"
 #include "matpoint/core/settings.h"
 #include "matpoint/grid/mac_grid.h"
 #include "matpoint/grid/mac_stencil.h"
@@ -88,7 +89,7 @@ void scatter_window(const ParticleSet<T, dim>& p, std::size_t i, bool apic, MacG
 /// Face velocities = momentum / mass where the mass is positive, 0 elsewhere.
 template <class T, int dim>
 void momentum_to_velocity(MacGrid<T, dim>& mac) {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mac.size(), 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+    parallel_ranges(mac.size(), 8192, [&](const tbb::blocked_range<std::size_t>& r) {
         for (int a = 0; a < dim; ++a)
             for (std::size_t f = r.begin(); f != r.end(); ++f)
                 mac.u[a][f] = mac.weight[a][f] > T(0) ? mac.u[a][f] / mac.weight[a][f] : T(0);
