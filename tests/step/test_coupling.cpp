@@ -1,11 +1,12 @@
 // Two-way coupling of projection liquids and MPM bodies (solvers/two_way_coupling.h,
 // grid_update/coupled_projection.h): Archimedes' principle on floating blocks, the energy budget,
-// liquid shut in by a body, thread-count determinism, and the one-way key.
+// liquid shut in by a body, thread-count determinism, and the one-way key; one floating block in 3D.
 #include <catch2/catch.hpp>
 #include <tbb/global_control.h>
 
 #include <cmath>
 #include <iostream>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "matpoint/core/errors.h"
@@ -34,6 +35,26 @@ json tank_with_block(double density, double bottom, double E, double nu, double 
                {"material", {{"model", "neo_hookean"}, {"density", density}, {"youngs_modulus", E}, {"poisson_ratio", nu}}},
                {"particles_per_cell", 4},
                {"shape", {{"type", "box"}, {"min", {0.4, bottom}}, {"max", {0.6, bottom + 0.2}}}}}}}};
+}
+
+/// A 3D tank 1 x 0.8 x 0.6 m, water 0.5 m deep, and a 0.2 m cube of density 500 at its floating
+/// depth (the loader drops the water's samples inside it).
+json cube_in_tank_3d(double dx) {
+    return {{"dim", 3},
+            {"domain", {{"min", {0, 0, 0}}, {"max", {1.0, 0.8, 0.6}}, {"boundary", "slip"}}},
+            {"dx", dx},
+            {"gravity", {0, -9.81, 0}},
+            {"end_time", 1.0},
+            {"solver", {{"cfl", 0.5}, {"dt_max", 1e-2}}},
+            {"bodies",
+             {{{"name", "water"},
+               {"material", {{"model", "incompressible_fluid"}, {"density", 1000}}},
+               {"particles_per_cell", 8},
+               {"shape", {{"type", "box"}, {"min", {0, 0, 0}}, {"max", {1.0, 0.5, 0.6}}}}},
+              {{"name", "block"},
+               {"material", {{"model", "neo_hookean"}, {"density", 500}, {"youngs_modulus", 2e4}, {"poisson_ratio", 0.3}}},
+               {"particles_per_cell", 8},
+               {"shape", {{"type", "box"}, {"min", {0.4, 0.4, 0.2}}, {"max", {0.6, 0.6, 0.4}}}}}}}};
 }
 
 Simulation<double, 2>& sim_of(AnyScene& any) { return *std::get<LoadedScene<2>>(any).sim; }
@@ -80,6 +101,40 @@ TEST_CASE("coupling: floating blocks of density ratio 0.25, 0.5, 0.75 float at d
         std::cout << "floating block, density ratio " << ratio << ": draft / height " << mean << "\n";
         CHECK(mean == Approx(ratio).epsilon(0.05));
     }
+}
+
+TEST_CASE("coupling: a floating block in 3D (density ratio 0.5) floats at draft / height = ratio within 5% "
+          "(Archimedes)",
+          "[long][coupling][3d]") {
+    // A 0.2 m cube of density 500 at its floating depth in a 1 x 0.8 x 0.6 m tank, water 0.5 m
+    // deep, dx = H/8 (155k particles); the draft is averaged over 0.5 .. 0.8 s. Measured: 0.491
+    // (0.474 at dx = H/5: the coupling's face shares and the carried liquid are a cell wide).
+    const json scene = cube_in_tank_3d(0.025);
+    AnyScene any = load_scene_json(scene, "floating_3d.json");
+    Simulation<double, 3>& sim = *std::get<LoadedScene<3>>(any).sim;
+    REQUIRE(sim.sequence() == StepSequence::coupled);
+    const double dx = 0.025;
+    auto draft = [&] {  // the level (columns with |x - 0.5| > 0.25) minus the block's bottom, over 0.2 m
+        const auto& p = sim.particles();
+        std::map<std::pair<int, int>, double> top;
+        double bottom = 1;
+        for (std::size_t i = 0; i < p.size(); ++i) {
+            if (p.body[i] == 1) bottom = std::min(bottom, p.x[i][1] - dx / 4);
+            if (p.body[i] != 0 || std::abs(p.x[i][0] - 0.5) <= 0.25) continue;
+            double& t = top[{int(p.x[i][0] / dx), int(p.x[i][2] / dx)}];
+            t = std::max(t, p.x[i][1]);
+        }
+        double level = 0;
+        for (const auto& [column, t] : top) level += (t + dx / 4) / double(top.size());
+        return (level - bottom) / 0.2;
+    };
+    double mean = 0;
+    for (int k = 0; k <= 6; ++k) {
+        sim.advance_to(0.5 + 0.05 * k);
+        mean += draft() / 7;
+    }
+    std::cout << "floating block in 3D, density ratio 0.5: draft / height " << mean << "\n";
+    CHECK(mean == Approx(0.5).epsilon(0.05));
 }
 
 TEST_CASE("coupling: the energy check holds for a coupled scene and catches a provoked blow-up", "[coupling][2d]") {
@@ -140,6 +195,23 @@ TEST_CASE("coupling: bitwise identical particles for 1, 2 and 8 threads", "[coup
     for (std::size_t i = 0; i < one.size(); ++i)
         same = same && one.x[i] == two.x[i] && one.v[i] == two.v[i] && one.x[i] == eight.x[i] && one.v[i] == eight.v[i];
     CHECK(same);
+}
+
+TEST_CASE("coupling: bitwise identical particles for 1, 2 and 8 threads in 3D", "[coupling][3d]") {
+    auto run = [](int threads) {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, threads);
+        AnyScene any = load_scene_json(cube_in_tank_3d(0.05), "threads_3d.json");
+        Simulation<double, 3>& sim = *std::get<LoadedScene<3>>(any).sim;
+        sim.advance_to(0.05);
+        return sim.particles();
+    };
+    const auto one = run(1), two = run(2), eight = run(8);
+    REQUIRE(one.size() == two.size());
+    REQUIRE(one.size() == eight.size());
+    CHECK(one.x == two.x);
+    CHECK(one.v == two.v);
+    CHECK(one.x == eight.x);
+    CHECK(one.v == eight.v);
 }
 
 TEST_CASE("coupling: solver.coupling one_way keeps the bodies as walls the liquid does not push", "[coupling][2d]") {
