@@ -108,7 +108,7 @@ TEST_CASE("coupling: a floating block in 3D (density ratio 0.5) floats at draft 
           "[long][coupling][3d]") {
     // A 0.2 m cube of density 500 at its floating depth in a 1 x 0.8 x 0.6 m tank, water 0.5 m
     // deep, dx = H/8 (155k particles); the draft is averaged over 0.5 .. 0.8 s. Measured: 0.491
-    // (0.474 at dx = H/5: the coupling's face shares and the carried liquid are a cell wide).
+    // (0.474 at dx = H/5).
     const json scene = cube_in_tank_3d(0.025);
     AnyScene any = load_scene_json(scene, "floating_3d.json");
     Simulation<double, 3>& sim = *std::get<LoadedScene<3>>(any).sim;
@@ -195,6 +195,53 @@ TEST_CASE("coupling: bitwise identical particles for 1, 2 and 8 threads", "[coup
     for (std::size_t i = 0; i < one.size(); ++i)
         same = same && one.x[i] == two.x[i] && one.v[i] == two.v[i] && one.x[i] == eight.x[i] && one.v[i] == eight.v[i];
     CHECK(same);
+}
+
+TEST_CASE("coupling: a piston wall to wall on liquid in a closed box: finite pressure, volume within 1%, the "
+          "piston held up",
+          "[coupling][2d]") {
+    // A 0.4 m box, water 0.2 m deep, a 5 cm elastic piston (2000 kg/m^3) spanning the box on top of
+    // it: the liquid touches no air (its pressure is the piston's weight plus hydrostatics), so only
+    // the piston's free nodes keep the system definite. Measured over 1 s: volume 1.0000-1.0006 of
+    // the start, the piston's lowest particle 0.2018-0.2025 m (0.2025 at rest, the particles sit a
+    // quarter cell inside the body).
+    const json scene = {
+        {"dim", 2},
+        {"domain", {{"min", {0, 0}}, {"max", {0.4, 0.4}}, {"boundary", "slip"}}},
+        {"dx", 0.01},
+        {"gravity", {0, -9.81}},
+        {"end_time", 1.0},
+        {"solver", {{"cfl", 0.5}, {"dt_max", 1e-2}}},
+        {"bodies",
+         {{{"name", "water"},
+           {"material", {{"model", "incompressible_fluid"}, {"density", 1000}}},
+           {"particles_per_cell", 4},
+           {"shape", {{"type", "box"}, {"min", {0, 0}}, {"max", {0.4, 0.2}}}}},
+          {{"name", "piston"},
+           {"material", {{"model", "neo_hookean"}, {"density", 2000}, {"youngs_modulus", 2e5}, {"poisson_ratio", 0.3}}},
+           {"particles_per_cell", 4},
+           {"shape", {{"type", "box"}, {"min", {0.0, 0.2}}, {"max", {0.4, 0.25}}}}}}}};
+    AnyScene any = load_scene_json(scene, "piston.json");
+    Simulation<double, 2>& sim = sim_of(any);
+    const double V0 = sim.fluid_volume();
+    double lowest = 1, highest = 0, worst_volume = 0;
+    bool finite = true;
+    for (int k = 1; k <= 10; ++k) {
+        sim.advance_to(0.1 * k);
+        double bottom = 1;
+        for (std::size_t i = 0; i < sim.particles().size(); ++i) {
+            finite = finite && sim.particles().x[i].allFinite() && sim.particles().v[i].allFinite();
+            if (sim.particles().body[i] == 1) bottom = std::min(bottom, sim.particles().x[i][1]);
+        }
+        lowest = std::min(lowest, bottom), highest = std::max(highest, bottom);
+        worst_volume = std::max(worst_volume, std::abs(sim.fluid_volume() / V0 - 1));
+    }
+    std::cout << "piston on enclosed liquid: lowest particle " << lowest << " .. " << highest << " m, volume within "
+              << worst_volume << "\n";
+    CHECK(finite);
+    CHECK(worst_volume < 0.01);
+    CHECK(lowest > 0.2025 - 0.01);  // held within a cell of its rest height, never through the liquid
+    CHECK(highest < 0.2025 + 0.01);
 }
 
 TEST_CASE("coupling: bitwise identical particles for 1, 2 and 8 threads in 3D", "[coupling][3d]") {
