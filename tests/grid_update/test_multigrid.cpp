@@ -110,3 +110,25 @@ TEST_CASE("multigrid: CG iterations stay within 2x from 32^2 to 128^2 cells (2D)
     check(std::integral_constant<int, 2>{}, 32);
     check(std::integral_constant<int, 3>{}, 8);
 }
+
+TEST_CASE("multigrid: scattered single cells (drops two cells apart) still coarsen to a small dense level",
+          "[grid_update][projection][2d]") {
+    // Every other cell of a 64 x 64 domain is fluid: no two unknowns are neighbours, and halving the
+    // coordinates once merges none of them; the levels must go on until the coarsest is small.
+    const int n = 64;
+    MacGrid<double, 2> mac(Vec<double, 2>::Zero(), Vec<double, 2>::Ones(), 1.0 / n);
+    std::vector<Vec<double, 2>> x;
+    for (int i = 0; i < n; i += 2)
+        for (int j = 0; j < n; j += 2) x.push_back(mac.cell_centre(IVec<2>(i, j)));
+    mac.rebuild(x, 1);
+    label_cells(mac, std::vector<Collider<2>>{}, 0.0);
+    const PoissonSystem P = poisson_system(mac);
+    REQUIRE(P.cell.size() == std::size_t(n * n / 4));
+    std::vector<IVec<2>> coords(P.cell.size());
+    for (std::size_t k = 0; k < coords.size(); ++k) coords[k] = mac.coords(std::size_t(P.cell[k]));
+    const MultigridPreconditioner M(P, coords);
+    CHECK(M.levels() >= 3);
+    std::vector<double> b(P.cell.size(), 1.0), xs;
+    const SolveReport r = solve_poisson(mac, P, PressurePreconditioner::multigrid, b, xs, 1e-10, 1.0, 100);
+    CHECK(r.converged);
+}

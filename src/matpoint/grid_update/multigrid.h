@@ -62,11 +62,13 @@ public:
             for (std::size_t e = 0; e < n; ++e) m_levels[0].parent[m_order[e]] = sorted.parent[e];
             m_levels[1].children = m_order;  // level 1's children in level-0 numbering, grouped
             set_colours(m_levels[1], coarse);
-            while (m_levels.back().A.cell.size() > coarsest && m_levels.size() < 24) {
+            // A level whose cells all lie 2 apart (scattered drops) does not shrink, but the halved
+            // coordinates merge within a few more: never stop early (the coarsest level's dense
+            // factor must stay small). 40 levels cover any Morton coordinate.
+            while (m_levels.back().A.cell.size() > coarsest && m_levels.size() < 40) {
                 std::vector<std::uint64_t> next_key;
                 std::vector<IVec<dim>> next_coords;
                 Level next = coarsen(m_levels.back(), coarse_key, coarse, next_key, next_coords);
-                if (next.A.cell.size() >= m_levels.back().A.cell.size()) break;
                 next.children.resize(m_levels.back().A.cell.size());
                 std::iota(next.children.begin(), next.children.end(), 0u);
                 set_colours(next, next_coords);
