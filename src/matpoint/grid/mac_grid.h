@@ -88,7 +88,7 @@ public:
         });
         // The blocks that hold a position: most held one at the last rebuild (found in its table,
         // already in order), the few others are sorted and merged in (a sort of every
-        // position's key was a twentieth of the step, measured).
+        // position's key was 3% of the 2D step, measured).
         std::vector<char> again(m_block_keys.size(), 0);
         std::vector<std::uint64_t> fresh, seeds;
         std::uint64_t previous = ~0ull;
