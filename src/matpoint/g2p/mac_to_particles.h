@@ -64,8 +64,8 @@ void gather_window(const MacGrid<T, dim>& mac, const StepPlan<T, dim>& plan, Par
     Vec<T, dim> v = p.v[i];
     for (int a = 0; a < dim; ++a) {
         const Stencil<Kernel, T, dim> s(face_lattice_position(mac, p.x[i], a));
-        const IVec<dim> rel = s.base - window.origin;
-        if ((rel.array() < 0).any() || (rel.array() > Wd - S).any())
+        const int start = window_start(window, s.base, S);
+        if (start < 0)
             return gather_particle<Kernel>(mac, plan, p, i, [&](const Vec<T, dim>& q, auto&& f) { for_each_lattice_node<Kernel>(mac, q, f); });
         const T* u = mac.u[a].data();
         const T* u_old = mac.u_old[a].data();
@@ -84,11 +84,11 @@ void gather_window(const MacGrid<T, dim>& mac, const StepPlan<T, dim>& plan, Par
             }
         };
         if constexpr (dim == 2) {
-            for (int j = 0; j < S; ++j) row(rel[0] + (rel[1] + j) * Wd, s.w[1][std::size_t(j)], j, 0);
+            for (int j = 0; j < S; ++j) row(start + j * Wd, s.w[1][std::size_t(j)], j, 0);
         } else {
             for (int k = 0; k < S; ++k)
                 for (int j = 0; j < S; ++j)
-                    row(rel[0] + (rel[1] + j + (rel[2] + k) * Wd) * Wd, s.w[1][std::size_t(j)] * s.w[2][std::size_t(k)], j, k);
+                    row(start + (j + k * Wd) * Wd, s.w[1][std::size_t(j)] * s.w[2][std::size_t(k)], j, k);
         }
         for (int b = 0; b < dim; ++b) C(a, b) = scale * (moment[std::size_t(b)] - s.frac[b] * sum);
         v[a] = flip ? r * (v[a] + dv) + (T(1) - r) * sum : sum;

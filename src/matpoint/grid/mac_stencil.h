@@ -21,6 +21,12 @@ Vec<T, dim> face_lattice_position(const MacGrid<T, dim>& mac, const Vec<T, dim>&
     return q;
 }
 
+/// Position of x in the lattice of the cell centres (cell g's centre at integer g).
+template <class T, int dim>
+Vec<T, dim> cell_lattice_position(const MacGrid<T, dim>& mac, const Vec<T, dim>& x) {
+    return (x - mac.domain_min()) / mac.dx() - Vec<T, dim>::Constant(T(0.5));
+}
+
 /// Calls f(cell index, w, (x_i - x_p)/dx, offset o, stencil) for the stencil nodes of a point at
 /// q in a lattice of the MAC grid whose node g is stored with cell g (the a-faces, or the cell
 /// centres). One binary search finds the stencil's first cell, the neighbour table the others
@@ -82,25 +88,55 @@ struct MacWindow {
     }
 };
 
+/// The 2^(dim-1) corners of the lower face of cell i along axis a as collocated-grid node
+/// coordinates, node = cell corner + `padding` (MAC cell g's lower corner is the MPM node
+/// g + SparseGrid::padding), in the order of c over {0, 1}^dim without bit a.
+template <class T, int dim>
+std::array<IVec<dim>, std::size_t(1) << (dim - 1)> face_corner_nodes(const MacGrid<T, dim>& mac, std::size_t i, int a,
+                                                                      int padding) {
+    std::array<IVec<dim>, std::size_t(1) << (dim - 1)> nodes;
+    const IVec<dim> g = mac.coords(i) + IVec<dim>::Constant(padding);
+    std::size_t k = 0;
+    for (int c = 0; c < (1 << dim); ++c) {
+        if ((c >> a) & 1) continue;
+        IVec<dim> node = g;
+        for (int b = 0; b < dim; ++b)
+            if ((c >> b) & 1) node[b] += 1;
+        nodes[k++] = node;
+    }
+    return nodes;
+}
+
+/// Window index of the first node of a stencil of `support` nodes per axis starting at lattice
+/// node `base`, or -1 where the stencil leaves the window (the callers then use the look-up). The
+/// node at offset o is at that index + o_0 + W (o_1 + W o_2).
+template <int dim>
+int window_start(const MacWindow<dim>& window, const IVec<dim>& base, int support) {
+    constexpr int W = MacWindow<dim>::width;
+    const IVec<dim> rel = base - window.origin;
+    if ((rel.array() < 0).any() || (rel.array() > W - support).any()) return -1;
+    return dim == 2 ? rel[0] + W * rel[1] : rel[0] + W * (rel[1] + W * rel[dim - 1]);
+}
+
 /// for_each_lattice_node through a block's window: the same nodes in the same order, found by
 /// arithmetic (falls back to the look-up where the stencil leaves the window).
 template <class Kernel, class T, int dim, class F>
 void for_each_window_node(const MacGrid<T, dim>& mac, const MacWindow<dim>& window, const Vec<T, dim>& q, F&& f) {
     constexpr int S = Kernel::support, W = MacWindow<dim>::width;
     const Stencil<Kernel, T, dim> s(q);
-    const IVec<dim> rel = s.base - window.origin;
-    if ((rel.array() < 0).any() || (rel.array() > W - S).any()) return for_each_lattice_node<Kernel>(mac, q, std::forward<F>(f));
+    const int start = window_start(window, s.base, S);
+    if (start < 0) return for_each_lattice_node<Kernel>(mac, q, std::forward<F>(f));
     auto visit = [&](int k, const IVec<dim>& o) {
         const std::int32_t c = window.cell[std::size_t(k)];
         if (c >= 0) f(std::size_t(c), s.weight(o), s.offset(o), o, s);
     };
     if constexpr (dim == 2) {
         for (int j = 0; j < S; ++j)
-            for (int i = 0; i < S; ++i) visit(rel[0] + i + (rel[1] + j) * W, IVec<2>(i, j));
+            for (int i = 0; i < S; ++i) visit(start + i + j * W, IVec<2>(i, j));
     } else {
         for (int k = 0; k < S; ++k)
             for (int j = 0; j < S; ++j)
-                for (int i = 0; i < S; ++i) visit(rel[0] + i + (rel[1] + j + (rel[2] + k) * W) * W, IVec<3>(i, j, k));
+                for (int i = 0; i < S; ++i) visit(start + i + (j + k * W) * W, IVec<3>(i, j, k));
     }
 }
 

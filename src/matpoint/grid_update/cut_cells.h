@@ -49,6 +49,9 @@ struct CutFaces {
     std::array<std::vector<T>, dim> open;      ///< A_f per face (lower face of each cell), in [0, 1]
     std::array<std::vector<T>, dim> velocity;  ///< the nearest collider's velocity component on the face [m/s]
     bool any = false;                          ///< some face has A_f < 1
+    /// Per cell: a cut face may lie among the 3^dim cells around it (its centre within
+    /// (2 sqrt(dim) + 1) dx of a collider; the signed distance is 1-Lipschitz).
+    std::vector<std::uint8_t> near;
 
     /// The volume flux A_f u + (1 - A_f) u_solid through face (a, i) for fluid velocity u.
     double flux(int a, std::size_t i, double u) const {
@@ -80,10 +83,12 @@ CutFaces<T, dim> cut_faces(const MacGrid<T, dim>& mac, const std::vector<Collide
         return p;
     };
     std::vector<std::uint8_t> cut_cell(mac.size(), 0);
+    cut.near.assign(mac.size(), 0);
     parallel_ranges(mac.size(), 1024, [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
             const IVec<dim>& g = mac.coords(i);
             const double centre = phi(mac.cell_centre(g).template cast<double>());
+            cut.near[i] = centre <= (2 * std::sqrt(double(dim)) + 1) * dx;
             if (centre > std::sqrt(double(dim)) * dx) continue;  // every lower face's corner is outside
             const Vec<double, dim> corner = (mac.domain_min().template cast<double>() + g.template cast<double>() * dx);
             for (int a = 0; a < dim; ++a) {
@@ -164,6 +169,10 @@ void divide_by_open_kernel_weight(const MacGrid<T, dim>& mac, const CutFaces<T, 
     std::vector<T> out(rho.size());
     parallel_ranges(mac.size(), 4096, [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            if (!cut.near[i]) {  // every cell around is open: W = 1
+                out[i] = rho[i];
+                continue;
+            }
             double W = 0;
             const int n = dim == 2 ? 9 : 27;
             for (int k = 0; k < n; ++k) {

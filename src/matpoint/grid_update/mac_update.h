@@ -121,12 +121,6 @@ inline double quadratic_bspline_cdf(double s) {
     return 1.0;
 }
 
-/// Position of x in the lattice of the cell centres (cell g's centre at integer g).
-template <class T, int dim>
-Vec<T, dim> cell_lattice_position(const MacGrid<T, dim>& mac, const Vec<T, dim>& x) {
-    return (x - mac.domain_min()) / mac.dx() - Vec<T, dim>::Constant(T(0.5));
-}
-
 /// rho_c /= dx^dim W_c, W_c the part of the kernel inside the domain (see cell_densities).
 template <class T, int dim>
 void divide_by_cell_volume_inside(const MacGrid<T, dim>& mac, std::vector<T>& rho) {

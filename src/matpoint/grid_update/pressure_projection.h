@@ -154,16 +154,22 @@ private:
     std::optional<MultigridPreconditioner> m_multigrid;
 };
 
-/// Solves P x = b by preconditioned CG (core/pcg.h) until max |r| <= tolerance * scale.
-template <class T, int dim>
-SolveReport solve_poisson(const MacGrid<T, dim>& mac, const PoissonSystem& P, PressurePreconditioner kind,
-                          const std::vector<double>& b, std::vector<double>& x, double tolerance, double scale,
-                          int max_iterations) {
-    const PoissonPreconditioner precon(mac, P, kind);
+/// Solves P x = b by CG (core/pcg.h) preconditioned with precon (built for P) until
+/// max |r| <= tolerance * scale.
+inline SolveReport solve_poisson(const PoissonSystem& P, const PoissonPreconditioner& precon, const std::vector<double>& b,
+                                 std::vector<double>& x, double tolerance, double scale, int max_iterations) {
     x.clear();  // x = 0: r = b
     return pcg([&](const std::vector<double>& s, std::vector<double>& y) { P.multiply(s, y); },
                [&](const std::vector<double>& r, std::vector<double>& z) { precon.apply(r, z); }, b, x, tolerance,
                scale, max_iterations);
+}
+
+/// The same with a preconditioner of the given kind built here.
+template <class T, int dim>
+SolveReport solve_poisson(const MacGrid<T, dim>& mac, const PoissonSystem& P, PressurePreconditioner kind,
+                          const std::vector<double>& b, std::vector<double>& x, double tolerance, double scale,
+                          int max_iterations) {
+    return solve_poisson(P, PoissonPreconditioner(mac, P, kind), b, x, tolerance, scale, max_iterations);
 }
 
 /// Discrete divergence of cell i [1/s] (sum over axes of upper minus lower face velocity, / dx).
@@ -232,12 +238,13 @@ double cell_outflow(const MacGrid<T, dim>& mac, std::size_t i, const CutFaces<T,
 
 /// Projects the fluid face velocities: afterwards div u = 0 on the fluid cells to the tolerance
 /// (the cut-cell flux where cut is given). Writes mac.pressure [Pa] (rho: the fluid density).
-/// P: poisson_system(mac, surface), with &cut->open as the shares where cut is given.
+/// P: poisson_system(mac, surface), with &cut->open as the shares where cut is given; precon: a
+/// preconditioner already built for P (null: one of `kind` is built here).
 template <class T, int dim>
 SolveReport project_pressure(MacGrid<T, dim>& mac, const PoissonSystem& P, T rho, T dt, double tolerance,
                              int max_iterations = 2000, const std::vector<T>& surface = {},
                              PressurePreconditioner kind = PressurePreconditioner::multigrid,
-                             const CutFaces<T, dim>* cut = nullptr) {
+                             const CutFaces<T, dim>* cut = nullptr, const PoissonPreconditioner* precon = nullptr) {
     const std::size_t n = P.cell.size();
     const double dx = double(mac.dx());
     std::vector<double> b(n);
@@ -246,7 +253,9 @@ SolveReport project_pressure(MacGrid<T, dim>& mac, const PoissonSystem& P, T rho
     });
     P.make_compatible(b);
     std::vector<double> q;
-    const SolveReport rep = solve_poisson(mac, P, kind, b, q, tolerance, max_fluid_face_speed(mac), max_iterations);
+    const double scale = max_fluid_face_speed(mac);
+    const SolveReport rep = precon ? solve_poisson(P, *precon, b, q, tolerance, scale, max_iterations)
+                                   : solve_poisson(mac, P, kind, b, q, tolerance, scale, max_iterations);
     const auto du = pressure_face_change(mac, P, q, surface);
     for (int a = 0; a < dim; ++a)
         for (std::size_t i = 0; i < mac.size(); ++i) mac.u[a][i] += du[a][i];
@@ -262,13 +271,14 @@ SolveReport project_pressure(MacGrid<T, dim>& mac, const PoissonSystem& P, T rho
 /// div du = source [1/s] on the fluid cells (free surface and walls as for the pressure). It never
 /// enters the particle velocities, so that it moves particles apart where they crowd without
 /// feeding back into the flow (a density-based position correction, after Kugelstadt et al. 2019).
-/// report: what the solve did.
+/// report: what the solve did; precon as for project_pressure.
 template <class T, int dim>
 std::array<std::vector<T>, dim> volume_correction_velocity(const MacGrid<T, dim>& mac, const PoissonSystem& P,
                                                            const std::vector<T>& source, double tolerance,
                                                            int max_iterations, const std::vector<T>& surface,
                                                            SolveReport& report,
-                                                           PressurePreconditioner kind = PressurePreconditioner::multigrid) {
+                                                           PressurePreconditioner kind = PressurePreconditioner::multigrid,
+                                                           const PoissonPreconditioner* precon = nullptr) {
     const std::size_t n = P.cell.size();
     const double dx = double(mac.dx());
     std::vector<double> b(n);
@@ -279,7 +289,8 @@ std::array<std::vector<T>, dim> volume_correction_velocity(const MacGrid<T, dim>
     }
     P.make_compatible(b);
     std::vector<double> q;
-    report = solve_poisson(mac, P, kind, b, q, tolerance, scale, max_iterations);
+    report = precon ? solve_poisson(P, *precon, b, q, tolerance, scale, max_iterations)
+                    : solve_poisson(mac, P, kind, b, q, tolerance, scale, max_iterations);
     return pressure_face_change(mac, P, q, surface);
 }
 

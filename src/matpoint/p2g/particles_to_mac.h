@@ -52,8 +52,8 @@ void scatter_window(const ParticleSet<T, dim>& p, std::size_t i, bool apic, MacG
     for (int a = 0; a < dim; ++a) {
         const Vec<T, dim> q = face_lattice_position(mac, p.x[i], a);
         const Stencil<Kernel, T, dim> s(q);
-        const IVec<dim> rel = s.base - window.origin;
-        if ((rel.array() < 0).any() || (rel.array() > Wd - S).any()) {  // outside the window: the look-up
+        const int start = window_start(window, s.base, S);
+        if (start < 0) {  // outside the window: the look-up
             const Vec<T, dim> c = apic ? Vec<T, dim>(p.C[i].row(a).transpose()) : Vec<T, dim>::Zero();
             const T va = p.v[i][a];
             for_each_lattice_node<Kernel>(mac, q, [&](std::size_t f, T w, const Vec<T, dim>& offset, const IVec<dim>&, const auto&) {
@@ -76,11 +76,11 @@ void scatter_window(const ParticleSet<T, dim>& p, std::size_t i, bool apic, MacG
             }
         };
         if constexpr (dim == 2) {
-            for (int j = 0; j < S; ++j) row(rel[0] + (rel[1] + j) * Wd, s.w[1][std::size_t(j)], v0 + slope[1] * T(j));
+            for (int j = 0; j < S; ++j) row(start + j * Wd, s.w[1][std::size_t(j)], v0 + slope[1] * T(j));
         } else {
             for (int k = 0; k < S; ++k)
                 for (int j = 0; j < S; ++j)
-                    row(rel[0] + (rel[1] + j + (rel[2] + k) * Wd) * Wd, s.w[1][std::size_t(j)] * s.w[2][std::size_t(k)],
+                    row(start + (j + k * Wd) * Wd, s.w[1][std::size_t(j)] * s.w[2][std::size_t(k)],
                         v0 + slope[1] * T(j) + slope[2] * T(k));
         }
     }

@@ -43,20 +43,20 @@ Vec<T, dim> window_velocity(const MacGrid<T, dim>& mac, const MacWindow<dim>& wi
     Vec<T, dim> v;
     for (int a = 0; a < dim; ++a) {
         const Vec<T, dim> q = face_lattice_position(mac, x, a);
-        IVec<dim> rel;
+        IVec<dim> base;
         Vec<T, dim> f;
         for (int b = 0; b < dim; ++b) {
             const T fl = std::floor(q[b]);
-            rel[b] = int(fl) - window.origin[b], f[b] = q[b] - fl;
+            base[b] = int(fl), f[b] = q[b] - fl;
         }
-        if ((rel.array() < 0).any() || (rel.array() > Wd - 2).any()) return mac_velocity(mac, u, x);
+        const int k0 = window_start(window, base, 2);
+        if (k0 < 0) return mac_velocity(mac, u, x);
         const auto& ua = u[a];
         auto at = [&](int k) {
             const std::int32_t c = window.cell[std::size_t(k)];
             return c >= 0 ? ua[std::size_t(c)] : T(0);
         };
         auto row = [&](int k) { return (T(1) - f[0]) * at(k) + f[0] * at(k + 1); };
-        const int k0 = dim == 2 ? rel[0] + rel[1] * Wd : rel[0] + (rel[1] + rel[2] * Wd) * Wd;
         T s = (T(1) - f[1]) * row(k0) + f[1] * row(k0 + Wd);
         if constexpr (dim == 3) s = (T(1) - f[2]) * s + f[2] * ((T(1) - f[1]) * row(k0 + Wd * Wd) + f[1] * row(k0 + Wd * Wd + Wd));
         v[a] = s;

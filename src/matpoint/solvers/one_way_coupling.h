@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "matpoint/grid/mac_grid.h"
+#include "matpoint/grid/mac_stencil.h"
 #include "matpoint/grid/sparse_grid.h"
 #include "matpoint/particles/material_runs.h"
 #include "matpoint/particles/particle_set.h"
@@ -36,23 +37,15 @@ struct MpmBodiesAsWalls {
     /// (MAC cell corners are MPM nodes: node = cell + the sparse grid's padding), averaged over its
     /// 2^(dim-1) corners.
     void set_wall_velocities(MacGrid<T, dim>& mac, const std::vector<char>& solid) const {
-        const int pad = SparseGrid<T, dim>::padding;
         for (int a = 0; a < dim; ++a)
             for (std::size_t i = 0; i < mac.size(); ++i) {
                 if (mac.kind[a][i] != FaceKind::wall) continue;
                 const std::int32_t lo = mac.neighbour(i, a, 0);
                 if (!solid[i] && !(lo >= 0 && solid[std::size_t(lo)])) continue;
-                const IVec<dim> g = mac.coords(i) + IVec<dim>::Constant(pad);
                 T u = T(0);
                 int n = 0;
-                for (int c = 0; c < (1 << dim); ++c) {
-                    if ((c >> a) & 1) continue;
-                    IVec<dim> node = g;
-                    for (int b = 0; b < dim; ++b)
-                        if ((c >> b) & 1) node[b] += 1;
-                    u += grid.node_velocity(node)[a];
-                    ++n;
-                }
+                for (const IVec<dim>& node : face_corner_nodes(mac, i, a, SparseGrid<T, dim>::padding))
+                    u += grid.node_velocity(node)[a], ++n;
                 mac.u[a][i] = u / T(n);
             }
     }

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -281,11 +282,18 @@ private:
         // bodies' fluid share where they couple two-way.
         std::array<std::vector<T>, dim> share;
         const CutFaces<T, dim>* cut = m_cut.any ? &m_cut : nullptr;
+        // Without two-way bodies the pressure and the volume correction solve the same matrix:
+        // it and its preconditioner are built once.
+        std::optional<PoissonSystem> fluid;
+        std::optional<PoissonPreconditioner> precon;
+        if (!bodies.coupled) {
+            fluid.emplace(poisson_system(m_mac, surface, cut ? &m_cut.open : nullptr));
+            precon.emplace(m_mac, *fluid, m_settings.pressure_preconditioner);
+        }
         const SolveReport r = bodies.coupled ? project_with_bodies(p, dt, surface, bodies, share)
-                                             : project_pressure(m_mac, poisson_system(m_mac, surface, cut ? &m_cut.open : nullptr),
-                                                                m_density, dt, m_settings.pressure_tolerance,
+                                             : project_pressure(m_mac, *fluid, m_density, dt, m_settings.pressure_tolerance,
                                                                 m_settings.pressure_max_iterations, surface,
-                                                                m_settings.pressure_preconditioner, cut);
+                                                                m_settings.pressure_preconditioner, cut, &*precon);
         stats.pressure_iterations = r.iterations;
         stats.pressure_residual = r.residual;
         stats.note("pressure", r);
@@ -295,11 +303,10 @@ private:
         const std::vector<T> source = volume_correction_source(rho, dt, any);
         if (!any) return correction;
         // The fluid alone (the bodies as walls): the correction moves only the liquid's particles.
-        const PoissonSystem poisson =
-            poisson_system(m_mac, surface, bodies.coupled ? &share : cut ? &m_cut.open : nullptr);
+        if (bodies.coupled) fluid.emplace(poisson_system(m_mac, surface, &share));
         SolveReport v;
-        correction = volume_correction_velocity(m_mac, poisson, source, 1e-3, m_settings.pressure_max_iterations, surface, v,
-                                                m_settings.pressure_preconditioner);
+        correction = volume_correction_velocity(m_mac, *fluid, source, 1e-3, m_settings.pressure_max_iterations, surface, v,
+                                                m_settings.pressure_preconditioner, precon ? &*precon : nullptr);
         stats.note("volume correction", v);
         return correction;
     }

@@ -24,6 +24,7 @@
 
 #include "matpoint/colliders/collider.h"
 #include "matpoint/grid/mac_grid.h"
+#include "matpoint/grid/mac_stencil.h"
 #include "matpoint/grid/sparse_grid.h"
 #include "matpoint/grid_update/coupled_projection.h"
 #include "matpoint/grid_update/grid_update.h"
@@ -66,15 +67,10 @@ struct MpmBodiesInFluid {
     /// (MAC cell g's lower corner is MPM node g + padding); -1 where inactive or without mass.
     std::array<std::int64_t, SolidFaces<dim>::corners> face_nodes(const MacGrid<T, dim>& mac, std::size_t i, int a) const {
         std::array<std::int64_t, SolidFaces<dim>::corners> nodes;
-        const IVec<dim> g = mac.coords(i) + IVec<dim>::Constant(SparseGrid<T, dim>::padding);
-        int k = 0;
-        for (int c = 0; c < (1 << dim); ++c) {
-            if ((c >> a) & 1) continue;
-            IVec<dim> node = g;
-            for (int b = 0; b < dim; ++b)
-                if ((c >> b) & 1) node[b] += 1;
+        std::size_t k = 0;
+        for (const IVec<dim>& node : face_corner_nodes(mac, i, a, SparseGrid<T, dim>::padding)) {
             const std::int64_t n = grid.node_index(node);
-            nodes[std::size_t(k++)] = n >= 0 && grid.mass()[std::size_t(n)] > T(0) ? n : -1;
+            nodes[k++] = n >= 0 && grid.mass()[std::size_t(n)] > T(0) ? n : -1;
         }
         return nodes;
     }
