@@ -66,3 +66,26 @@ TEST_CASE("kernels: derivatives match finite differences of the weights", "[kern
     check(QuadraticKernel{});
     check(CubicKernel{});
 }
+
+TEST_CASE("kernels: the cumulative integral F rises from 0 to 1, is symmetric, and F' is the weight N", "[kernels][2d]") {
+    // N(s) is the weight of a node at distance s: K::weights for a point at x = s + node gives
+    // it; F'(s) must match it, F(-s) = 1 - F(s) and F(0) = 1/2.
+    auto check = [](auto kernel) {
+        using K = decltype(kernel);
+        const double half = K::support / 2.0;
+        CHECK(K::cdf(-half) == 0.0);
+        CHECK(K::cdf(half) == 1.0);
+        CHECK(K::cdf(0.0) == Approx(0.5).margin(1e-15));
+        std::array<double, K::support> w, dw;
+        for (double s = -half + 0.013; s < half; s += 0.071) {
+            CHECK(K::cdf(-s) == Approx(1.0 - K::cdf(s)).margin(1e-14));
+            const double h = 1e-6, x = 10.0 + s;  // a point at x, the node 10 at distance -s
+            const int base = K::weights(x, w, dw);
+            const double N = w[std::size_t(10 - base)];
+            CHECK((K::cdf(s + h) - K::cdf(s - h)) / (2 * h) == Approx(N).margin(1e-7));
+        }
+    };
+    check(LinearKernel{});
+    check(QuadraticKernel{});
+    check(CubicKernel{});
+}

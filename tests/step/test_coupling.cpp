@@ -274,3 +274,86 @@ TEST_CASE("coupling: solver.coupling one_way keeps the bodies as walls the liqui
         if (sim.particles().body[i] == 1) v += sim.particles().m[i] * sim.particles().v[i][1], m += sim.particles().m[i];
     CHECK(v / m == Approx(-9.81 * 0.05).epsilon(0.05));
 }
+
+TEST_CASE("coupling: no gravity, a block pushed through a liquid blob keeps the total momentum: to 1e-6 with "
+          "coupled_face_mass particles, within 2% with volume",
+          "[coupling][2d]") {
+    // A 1 x 0.8 m blob in a 1.6 x 1.2 m box (it reaches no wall in 0.5 s), a 0.2 m neutral jelly
+    // block inside it started at 0.5 m/s: only the pressure between them acts. The pressure's
+    // impulses cancel face by face (grid_update/coupled_projection.h); the particles' total keeps
+    // them where each face weighs its P2G mass (measured 1e-15), and drifts by
+    // sum (m_f - rho dx^d A_f) du_f where it weighs its volume (measured -1.0% in 0.5 s).
+    auto drift = [](const char* face_mass) {
+        const json scene = {
+            {"dim", 2},
+            {"domain", {{"min", {0, 0}}, {"max", {1.6, 1.2}}, {"boundary", "slip"}}},
+            {"dx", 0.02},
+            {"gravity", {0, 0}},
+            {"end_time", 0.5},
+            {"solver", {{"cfl", 0.5}, {"dt_max", 1e-2}, {"coupled_face_mass", face_mass}}},
+            {"bodies",
+             {{{"name", "blob"},
+               {"material", {{"model", "incompressible_fluid"}, {"density", 1000}}},
+               {"particles_per_cell", 4},
+               {"shape", {{"type", "box"}, {"min", {0.3, 0.2}}, {"max", {1.3, 1.0}}}}},
+              {{"name", "block"},
+               {"material", {{"model", "neo_hookean"}, {"density", 1000}, {"youngs_modulus", 2e5}, {"poisson_ratio", 0.3}}},
+               {"particles_per_cell", 4},
+               {"velocity", {0.5, 0.0}},
+               {"shape", {{"type", "box"}, {"min", {0.7, 0.5}}, {"max", {0.9, 0.7}}}}}}}};
+        AnyScene any = load_scene_json(scene, "blob.json");
+        Simulation<double, 2>& sim = sim_of(any);
+        sim.advance_to(0.5);
+        Eigen::Vector2d P(0, 0), block(0, 0);
+        double block_mass = 0;
+        for (std::size_t i = 0; i < sim.particles().size(); ++i) {
+            P += sim.particles().m[i] * sim.particles().v[i];
+            if (sim.particles().body[i] == 1) block_mass += sim.particles().m[i], block += sim.particles().m[i] * sim.particles().v[i];
+        }
+        const double P0 = 0.5 * block_mass;  // the liquid starts at rest
+        std::cout << "blob and block, no gravity, coupled_face_mass " << face_mass << ": momentum " << P[0] / P0 - 1
+                  << " (x), " << P[1] / P0 << " (y) of the start after 0.5 s; the block keeps " << block[0] / P0 << "\n";
+        CHECK(block[0] / P0 < 0.5);  // it did push the liquid
+        return Eigen::Vector2d(P[0] / P0 - 1, P[1] / P0);
+    };
+    const Eigen::Vector2d exact = drift("particles"), volume = drift("volume");
+    CHECK(std::abs(exact[0]) < 1e-6);
+    CHECK(std::abs(exact[1]) < 1e-6);
+    CHECK(std::abs(volume[0]) < 0.02);
+    CHECK(std::abs(volume[1]) < 1e-6);  // symmetric about the blob's mid-line
+}
+
+TEST_CASE("coupling: a neutrally buoyant block in still water stays put: drift under dx/2, liquid under 1e-3 sqrt(g H) "
+          "in 2 s",
+          "[coupling][2d][long]") {
+    // The 0.2 m block of the tank's density fully under water (top 0.1 m below the surface,
+    // H = 0.5 m): its weight is the weight of the water it displaces, so the pressure holds it.
+    // Measured: drift +4.0 mm in 2 s (the soft block settles under its own weight first), the
+    // liquid's mean speed 1.0-2.3 mm/s (over 1-2 s 1.5), its fastest particle 3.5-5.4 mm/s.
+    AnyScene any = load_scene_json(tank_with_block(1000, 0.2, 2e5, 0.3), "neutral.json");
+    Simulation<double, 2>& sim = sim_of(any);
+    auto centre = [&] {
+        Eigen::Vector2d c(0, 0);
+        double m = 0;
+        for (std::size_t i = 0; i < sim.particles().size(); ++i)
+            if (sim.particles().body[i] == 1) c += sim.particles().m[i] * sim.particles().x[i], m += sim.particles().m[i];
+        return Eigen::Vector2d(c / m);
+    };
+    const Eigen::Vector2d c0 = centre();
+    double speed_sum = 0, worst_drift = 0;
+    int samples = 0;
+    for (int k = 1; k <= 8; ++k) {
+        sim.advance_to(0.25 * k);
+        worst_drift = std::max(worst_drift, (centre() - c0).norm());
+        if (k <= 4) continue;  // the mean speed over 1-2 s, after the block has settled
+        double sum = 0;
+        int n = 0;
+        for (std::size_t i = 0; i < sim.particles().size(); ++i)
+            if (sim.particles().body[i] == 0) sum += sim.particles().v[i].norm(), ++n;
+        speed_sum += sum / n, ++samples;
+    }
+    const double mean_speed = speed_sum / samples, limit = 1e-3 * std::sqrt(9.81 * 0.5);
+    std::cout << "neutral block: drift " << worst_drift << " m in 2 s, liquid mean speed " << mean_speed << " m/s over 1-2 s\n";
+    CHECK(worst_drift < 0.5 * 0.02);
+    CHECK(mean_speed < limit);
+}

@@ -43,6 +43,12 @@ enum class FluidSolver { mpm, projection };
 /// solve, or the bodies as moving walls the liquid does not push (the earlier behaviour).
 enum class Coupling { two_way, one_way };
 
+/// What a liquid face weighs in the two-way coupled pressure solve (grid_update/coupled_projection.h):
+/// the liquid volume it stands for, rho dx^d A_f (still water stays still; the particles' momentum
+/// drifts where their P2G masses differ from it), or its particles' P2G mass (the particles' and
+/// bodies' momentum kept to round-off; the particles' spacing noise then stirs still water).
+enum class CoupledFaceMass { volume, particles };
+
 /// The pressure solves' CG preconditioner: multigrid (grid_update/multigrid.h) or MIC(0).
 enum class PressurePreconditioner { multigrid, mic0 };
 
@@ -59,6 +65,8 @@ inline constexpr NameTable<Advection, 3> advection_names{{{Advection::euler, "eu
 inline constexpr NameTable<FreeSurface, 2> free_surface_names{{{FreeSurface::ghost_fluid, "ghost_fluid"}, {FreeSurface::cell, "cell"}}};
 inline constexpr NameTable<FluidSolver, 2> fluid_solver_names{{{FluidSolver::mpm, "mpm"}, {FluidSolver::projection, "projection"}}};
 inline constexpr NameTable<Coupling, 2> coupling_names{{{Coupling::two_way, "two_way"}, {Coupling::one_way, "one_way"}}};
+inline constexpr NameTable<CoupledFaceMass, 2> coupled_face_mass_names{
+    {{CoupledFaceMass::volume, "volume"}, {CoupledFaceMass::particles, "particles"}}};
 inline constexpr NameTable<PressurePreconditioner, 2> preconditioner_names{
     {{PressurePreconditioner::multigrid, "multigrid"}, {PressurePreconditioner::mic0, "mic0"}}};
 
@@ -93,6 +101,7 @@ inline const char* to_string(Advection a) { return name_of(advection_names, a); 
 inline const char* to_string(FreeSurface f) { return name_of(free_surface_names, f); }
 inline const char* to_string(FluidSolver f) { return name_of(fluid_solver_names, f); }
 inline const char* to_string(Coupling c) { return name_of(coupling_names, c); }
+inline const char* to_string(CoupledFaceMass m) { return name_of(coupled_face_mass_names, m); }
 inline const char* to_string(PressurePreconditioner p) { return name_of(preconditioner_names, p); }
 
 /// The scene's `solver` object.
@@ -114,6 +123,7 @@ struct SolverSettings {
     /// Free surface p = 0 at the sub-cell surface position (ghost fluid), or at the air cell centre.
     bool ghost_fluid = true;
     Coupling coupling = Coupling::two_way;  ///< projection fluids with MPM bodies
+    CoupledFaceMass coupled_face_mass = CoupledFaceMass::volume;
 };
 
 template <class T, int dim>

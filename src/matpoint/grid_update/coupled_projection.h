@@ -21,14 +21,22 @@
 /// fluid cells that touches air or a free solid. The pressure force on the solid is the force the
 /// fluid feels with the sign turned, face by face (J^T's weights sum to one), so the solve keeps
 /// the momentum of fluid faces and nodes (to round-off; only the pressure at air and at fixed
-/// walls changes it). The particles' total drifts where the liquid's P2G mass on a face differs
-/// from rho_f dx^d A_f (partly filled faces); weighting the faces by their P2G masses instead
-/// makes it exact but stirs a still tank (0.3 m/s beside a floating block, measured), so the
-/// volume weights stay. Nodes held by a domain wall or a collider take no impulse (M^-1 = 0
-/// there: the wall takes it). On a free-surface face the fluid term uses the ghost-fluid
-/// distance theta and the solid term theta = 1, which keeps L symmetric.
+/// walls changes it). The liquid faces weigh rho_f dx^d A_f by default (`solver.coupled_face_mass`
+/// `volume`): the particles' total then drifts where a face's P2G mass m_f differs from it (a blob
+/// pushed by a block inside it, no gravity: -1% in 0.5 s, measured). With `particles` a face weighs
+/// its P2G mass m_f, w_f = m_f / (rho_f dx^d): the link becomes A_f^2 / w_f and the velocity change
+/// (A_f / w_f)(q_hi - q_lo), so that each face takes the impulse rho_f dx^d A_f (q_hi - q_lo) on its
+/// open area and the particles' and nodes' momentum is kept to round-off (1e-15, measured); the
+/// mass fractions at the surface stand in for the ghost fluid's theta. But the particles' spacing
+/// noise in m_f is not a gradient that a pressure can hold: still water is stirred at 4-9 mm/s
+/// (1-2 mm/s with volume weights, measured around a submerged neutral block), so it stays an
+/// option.
+/// Nodes held by a domain wall or a collider take no impulse (M^-1 = 0 there: the wall takes it).
+/// On a free-surface face the fluid term uses the ghost-fluid distance theta and the solid term
+/// theta = 1, which keeps L symmetric.
 ///
-/// Solved by PCG with MIC(0) of the fluid term plus the solid term's diagonal face by face.
+/// Solved by PCG, preconditioned (multigrid or MIC(0)) on the fluid term plus the solid term's
+/// diagonal face by face.
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -90,6 +98,62 @@ struct SolidFaces {
             if (n >= 0 && node_free[std::size_t(n)])
                 k += body_mass[std::size_t(n)] * body_mass[std::size_t(n)] / node_mass[std::size_t(n)][f.axis];
         return rho_dx_d * f.share * f.share * k / (f.mass * f.mass);
+    }
+};
+
+/// The part W_f of the kernel around the lower face of cell i along a that lies inside the domain:
+/// prod_b (F(d_lo) + F(d_hi) - 1), d the distances [cells] from the face to the walls of axis b.
+template <class Kernel, class T, int dim>
+double kernel_part_inside(const MacGrid<T, dim>& mac, std::size_t i, int a) {
+    double inside = 1;
+    const IVec<dim>& g = mac.coords(i);
+    for (int b = 0; b < dim; ++b) {
+        const double d_lo = g[b] + (b == a ? 0.0 : 0.5), d_hi = mac.domain_cells()[b] - d_lo;
+        inside *= std::max(1e-6, Kernel::cdf(d_lo) + Kernel::cdf(d_hi) - 1.0);
+    }
+    return inside;
+}
+
+/// The liquid's mass fraction of each fluid face's cell volume, w_f = m_f / (rho_f dx^d W_f): m_f
+/// the face's P2G mass, W_f the part of the kernel inside the domain (a Shepard correction for
+/// the walls, as the cell densities have). 1 on a face in liquid at rest density; 0 on other faces.
+template <class Kernel, class T, int dim>
+std::array<std::vector<double>, std::size_t(dim)> face_mass_fractions(const MacGrid<T, dim>& mac, T rho) {
+    std::array<std::vector<double>, std::size_t(dim)> w;
+    const double cell_mass = double(rho) * std::pow(double(mac.dx()), dim);
+    for (int a = 0; a < dim; ++a) {
+        w[a].assign(mac.size(), 0.0);
+        parallel_ranges(mac.size(), 8192, [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                if (mac.kind[a][i] != FaceKind::fluid) continue;
+                w[a][i] = double(mac.weight[a][i]) / (cell_mass * kernel_part_inside<Kernel>(mac, i, a));
+            }
+        });
+    }
+    return w;
+}
+
+/// The liquid's side of the coupled solve per face, from its fluid share A_f and mass fraction
+/// w_f (clamped to at least min_fraction): the matrix link A_f^2 / w_f and the velocity change
+/// per pressure difference A_f / w_f. A face of liquid mass m_f then takes the impulse
+/// rho_f dx^d A_f (q_hi - q_lo) that the pressure puts on its open area, whatever the particles'
+/// spacing: the solve keeps the particles' momentum, not a grid volume's.
+template <class T, int dim>
+struct FluidFaces {
+    static constexpr double min_fraction = 0.05;
+    std::array<std::vector<T>, std::size_t(dim)> link, scale;
+
+    FluidFaces(const std::array<std::vector<T>, std::size_t(dim)>& share,
+               const std::array<std::vector<double>, std::size_t(dim)>& fraction) {
+        for (int a = 0; a < dim; ++a) {
+            link[a].assign(share[a].size(), T(0));
+            scale[a].assign(share[a].size(), T(0));
+            for (std::size_t i = 0; i < share[a].size(); ++i) {
+                const double w = std::max(min_fraction, fraction[a][i]), A = double(share[a][i]);
+                link[a][i] = T(A * A / w);
+                scale[a][i] = T(A / w);
+            }
+        }
     }
 };
 
@@ -173,14 +237,18 @@ private:
 };
 
 /// Projects the fluid faces and the solid nodes together: afterwards the volume flux of every
-/// fluid cell vanishes to the tolerance. P: poisson_system(mac, surface, &share, &open); share:
-/// A_f per face (0 on the faces next to a cell the solid fills). Writes
+/// fluid cell vanishes to the tolerance. share: A_f per face (0 on the faces next to a cell the
+/// solid fills). The liquid faces weigh rho_f dx^d A_f where fluid is null: then P is
+/// poisson_system(mac, surface, &share, &open), with the ghost-fluid surface. They weigh their P2G
+/// masses where fluid is given: then P is poisson_system(mac, {}, &fluid->link, &open), and the
+/// mass fractions take the ghost fluid's part at the surface (surface unused). Writes
 /// mac.u on the fluid faces, mac.pressure [Pa], solid.velocity (the nodes after the impulses),
 /// and on the faces wholly the solid's its normal velocity.
 template <class T, int dim>
 SolveReport project_coupled(MacGrid<T, dim>& mac, const PoissonSystem& P, const std::array<std::vector<T>, std::size_t(dim)>& share,
-                            SolidFaces<dim>& solid, T rho, T dt, double tolerance, int max_iterations,
-                            const std::vector<T>& surface, PressurePreconditioner kind = PressurePreconditioner::multigrid) {
+                            const FluidFaces<T, dim>* fluid, const std::vector<T>& surface, SolidFaces<dim>& solid, T rho,
+                            T dt, double tolerance, int max_iterations,
+                            PressurePreconditioner kind = PressurePreconditioner::multigrid) {
     const CoupledSystem<T, dim> L(mac, P, solid);
     std::vector<double> b = L.right_hand_side(share);
     P.make_compatible(b);
@@ -192,9 +260,9 @@ SolveReport project_coupled(MacGrid<T, dim>& mac, const PoissonSystem& P, const 
     const SolveReport rep = pcg([&](const std::vector<double>& s, std::vector<double>& y) { L.multiply(s, y); },
                                 [&](const std::vector<double>& r, std::vector<double>& z) { precon.apply(r, z); },
                                 b, q, tolerance, scale, max_iterations);
-    const auto du = pressure_face_change(mac, P, q, surface);
+    const auto du = pressure_face_change(mac, P, q, fluid ? std::vector<T>{} : surface);
     for (int a = 0; a < dim; ++a)
-        for (std::size_t i = 0; i < mac.size(); ++i) mac.u[a][i] += du[a][i];
+        for (std::size_t i = 0; i < mac.size(); ++i) mac.u[a][i] += (fluid ? fluid->scale[a][i] : T(1)) * du[a][i];
     std::vector<Vec<double, dim>> dv;
     solid.node_impulses(L.differences(q), dv);
     for (std::size_t n = 0; n < dv.size(); ++n) solid.velocity[n] += dv[n];

@@ -113,13 +113,7 @@ void extrapolate_velocities(MacGrid<T, dim>& mac, Known& known, int layers) {
 /// Cumulative integral F(s) = int_{-inf}^{s} N(x) dx of the quadratic B-spline N: the density a
 /// cell centre sees (as a fraction of rest) when liquid fills everything below a flat surface at
 /// signed distance s [cells] from it.
-inline double quadratic_bspline_cdf(double s) {
-    if (s <= -1.5) return 0.0;
-    if (s <= -0.5) return (1.5 + s) * (1.5 + s) * (1.5 + s) / 6.0;
-    if (s <= 0.5) return 1.0 / 6.0 + 0.75 * (s + 0.5) - (s * s * s + 0.125) / 3.0;
-    if (s < 1.5) return 1.0 - (1.5 - s) * (1.5 - s) * (1.5 - s) / 6.0;
-    return 1.0;
-}
+inline double quadratic_bspline_cdf(double s) { return QuadraticKernel::cdf(s); }
 
 /// rho_c /= dx^dim W_c, W_c the part of the kernel inside the domain (see cell_densities).
 template <class T, int dim>

@@ -47,6 +47,11 @@ struct LinearKernel {
         dw = {T(-1), T(1)};
         return base;
     }
+    /// F(s) = the integral of N from -infinity to s [cells].
+    static double cdf(double s) {
+        if (s > 0) return 1.0 - cdf(-s);
+        return s <= -1 ? 0.0 : 0.5 * (1 + s) * (1 + s);
+    }
 };
 
 /// Quadratic B-spline, support 3, C^1. D^-1 = 4 / dx^2.
@@ -68,6 +73,13 @@ struct QuadraticKernel {
         w = {T(0.5) * a * a, T(0.75) - b * b, T(0.5) * c * c};
         dw = {-a, T(-2) * b, c};
         return base;
+    }
+    /// F(s) = the integral of N from -infinity to s [cells].
+    static double cdf(double s) {
+        if (s > 0) return 1.0 - cdf(-s);
+        if (s <= -1.5) return 0.0;
+        if (s <= -0.5) return (1.5 + s) * (1.5 + s) * (1.5 + s) / 6.0;
+        return 1.0 / 6.0 + 0.75 * (s + 0.5) - (s * s * s + 0.125) / 3.0;
     }
 };
 
@@ -94,6 +106,13 @@ struct CubicKernel {
         dw = {T(-0.5) * e0 * e0, T(1.5) * d1 * d1 - T(2) * d1, T(-1.5) * d2 * d2 + T(2) * d2,
               T(0.5) * e3 * e3};
         return base;
+    }
+    /// F(s) = the integral of N from -infinity to s [cells].
+    static double cdf(double s) {
+        if (s > 0) return 1.0 - cdf(-s);
+        if (s <= -2) return 0.0;
+        if (s <= -1) return (2 + s) * (2 + s) * (2 + s) * (2 + s) / 24.0;
+        return 1.0 / 24.0 + 2.0 / 3.0 * (s + 1) - (s * s * s + 1) / 3.0 - (s * s * s * s - 1) / 8.0;
     }
 };
 

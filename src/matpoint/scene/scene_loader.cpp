@@ -165,6 +165,8 @@ void parse_solver(JsonReader& root, SceneSpec<T, dim>& spec) {
         solver.ghost_fluid = s.choice("free_surface", free_surface_names, std::optional(FreeSurface::ghost_fluid)) ==
                              FreeSurface::ghost_fluid;
         solver.coupling = s.choice("coupling", coupling_names, std::optional(Coupling::two_way));
+        solver.coupled_face_mass =
+            s.choice("coupled_face_mass", coupled_face_mass_names, std::optional(CoupledFaceMass::volume));
         solver.dt_max = s.positive_or("dt_max", 1e-3);
         solver.fixed_dt = s.positive_or("dt", 0.0, true);
         s.choice("precision", {"double", "float"}, "double");  // chosen in load_scene_json
@@ -188,6 +190,7 @@ void parse_solver(JsonReader& root, SceneSpec<T, dim>& spec) {
     solved["volume_correction"] = solver.volume_correction;
     solved["free_surface"] = to_string(solver.ghost_fluid ? FreeSurface::ghost_fluid : FreeSurface::cell);
     solved["coupling"] = to_string(solver.coupling);
+    solved["coupled_face_mass"] = to_string(solver.coupled_face_mass);
     solved["precision"] = std::is_same_v<T, float> ? "float" : "double";
 }
 

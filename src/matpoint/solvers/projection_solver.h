@@ -149,7 +149,7 @@ private:
                 StageTimer timer(c.times.grid);  // (2)
                 set_boundary_velocities<Kernel>(c, dt, bodies);
                 apply_forces(dt, stats, bodies);
-                correction = project(c, dt, stats, bodies);
+                correction = project<Kernel>(c, dt, stats, bodies);
                 if (bodies.coupled) keep_liquid_velocities(bodies);
                 extrapolate<Kernel>(false, bodies.held);
             }
@@ -267,6 +267,7 @@ private:
 
     /// The pressure projection, then the volume correction's advection-only velocity (empty
     /// arrays where it does not run).
+    template <class Kernel>
     std::array<std::vector<T>, dim> project(const StepContext<T, dim>& c, T dt, ProjectionStats& stats, Bodies& bodies) {
         const ParticleSet<T, dim>& p = c.particles;
         std::vector<T> surface, rho;
@@ -290,7 +291,7 @@ private:
             fluid.emplace(poisson_system(m_mac, surface, cut ? &m_cut.open : nullptr));
             precon.emplace(m_mac, *fluid, m_settings.pressure_preconditioner);
         }
-        const SolveReport r = bodies.coupled ? project_with_bodies(p, dt, surface, bodies, share)
+        const SolveReport r = bodies.coupled ? project_with_bodies<Kernel>(p, dt, surface, bodies, share)
                                              : project_pressure(m_mac, *fluid, m_density, dt, m_settings.pressure_tolerance,
                                                                 m_settings.pressure_max_iterations, surface,
                                                                 m_settings.pressure_preconditioner, cut, &*precon);
@@ -314,6 +315,7 @@ private:
     /// The coupled solve of the liquid and the MPM bodies' nodes (two_way_coupling.h), whose
     /// velocities go back to the MPM grid; then the faces on and in the bodies take their new
     /// velocities. share: the fluid's face shares it used.
+    template <class Kernel>
     SolveReport project_with_bodies(const ParticleSet<T, dim>& p, T dt, const std::vector<T>& surface, Bodies& bodies,
                                     std::array<std::vector<T>, dim>& share) {
         std::vector<char> open;
@@ -321,9 +323,13 @@ private:
         if (m_cut.any)  // static colliders' cut faces (a moving collider's flux through them is not modelled here)
             for (int a = 0; a < dim; ++a)
                 for (std::size_t i = 0; i < m_mac.size(); ++i) share[a][i] *= m_cut.open[a][i];
-        const PoissonSystem poisson = poisson_system(m_mac, surface, &share, &open);
-        const SolveReport r = project_coupled(m_mac, poisson, share, solid, m_density, dt, m_settings.pressure_tolerance,
-                                              m_settings.pressure_max_iterations, surface,
+        std::optional<FluidFaces<T, dim>> fluid;  // the faces weigh their P2G masses
+        if (m_settings.coupled_face_mass == CoupledFaceMass::particles)
+            fluid.emplace(share, face_mass_fractions<Kernel>(m_mac, m_density));
+        const PoissonSystem poisson =
+            fluid ? poisson_system(m_mac, std::vector<T>{}, &fluid->link, &open) : poisson_system(m_mac, surface, &share, &open);
+        const SolveReport r = project_coupled(m_mac, poisson, share, fluid ? &*fluid : nullptr, surface, solid, m_density, dt,
+                                              m_settings.pressure_tolerance, m_settings.pressure_max_iterations,
                                               m_settings.pressure_preconditioner);
         bodies.coupled->write_back(solid);
         bodies.held = bodies.coupled->set_body_velocities(m_mac, bodies.cells);

@@ -165,7 +165,10 @@ std::string Simulation<T, dim>::stages() const {
         case StepSequence::projection: return m_projection->describe(walls);
         case StepSequence::coupled:
             return m_mpm->describe(walls, m_stores_F) + " with its nodes near the liquid in the pressure solve of " +
-                   m_projection->describe(walls + ", the MPM bodies two-way coupled");
+                   m_projection->describe(walls + ", the MPM bodies two-way coupled" +
+                                                  (m_solver.coupled_face_mass == CoupledFaceMass::particles
+                                                       ? ", liquid faces weighed by their particles' masses"
+                                                       : ""));
         case StepSequence::mpm_then_projection: break;
     }
     return m_mpm->describe(walls, m_stores_F) + "; then " + m_projection->describe(walls) + " with the MPM bodies as moving walls";
