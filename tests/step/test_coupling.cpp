@@ -277,7 +277,7 @@ TEST_CASE("coupling: solver.coupling one_way keeps the bodies as walls the liqui
 
 TEST_CASE("coupling: no gravity, a block pushed through a liquid blob keeps the total momentum: to 1e-6 with "
           "coupled_face_mass particles, within 2% with volume",
-          "[coupling][2d]") {
+          "[coupling][2d][long]") {
     // A 1 x 0.8 m blob in a 1.6 x 1.2 m box (it reaches no wall in 0.5 s), a 0.2 m neutral jelly
     // block inside it started at 0.5 m/s: only the pressure between them acts. The pressure's
     // impulses cancel face by face (grid_update/coupled_projection.h); the particles' total keeps
