@@ -29,7 +29,8 @@ METHODS = ["pic", "flip0.95", "flip0.99", "apic"]
 BASE_LABEL = {"pic": "PIC", "flip0.95": "FLIP 0.95", "flip0.99": "FLIP 0.99", "apic": "APIC",
               "wc_K2e5": "volumetric_fluid K = 0.2 MPa", "wc_K2e6": "volumetric_fluid K = 2 MPa",
               "wc_K2e7": "volumetric_fluid K = 20 MPa", "projection": "projection",
-              "bar": "free strip", "confined": "confined block"}
+              "bar": "free strip", "confined": "confined block",
+              "heavy3": "disk, density ratio 3", "light0.1": "disk, density ratio 0.1"}
 FLUIDS = ["wc_K2e5", "wc_K2e6", "projection"]
 DAMBREAK = ["projection:pic", "projection:flip0.95", "projection:flip0.99", "projection:apic", "wc_K2e5:apic",
             "wc_K2e6:apic", "wc_K2e7:apic", "wc_K2e6:pic", "wc_K2e6:flip0.95", "wc_K2e6:flip0.99"]
@@ -244,11 +245,35 @@ if by["standing"]:
     md += run_table("standing", "period error", "extra", None)
     md.append("")
 
+# ---- two-way coupling ------------------------------------------------------------------------
+COUPLED = ["heavy3", "light0.1"]
+if by["added_mass"]:
+    md += ["## 9. Added mass of a disk released in still water",
+           "",
+           "A disk of radius 0.05 m, 0.4 m under the surface of a 1 x 0.9 m tank (projection water, two-way",
+           "coupled neo-Hookean disk, E = 1 MPa), released from rest. Potential flow: the starting",
+           "acceleration is g (rho_s - rho_f) / (rho_s + C_a rho_f) with C_a = 1 for a circular cylinder",
+           "[Lamb 1932, art. 68]. Measured: the disk's mean velocity at t over t; error at t = 0.02 s. A value",
+           "below 1 is a disk that starts too slowly (too much inertia, or too little net force).",
+           ""]
+    md += run_table("added_mass", "acceleration error", "measured / potential flow", None, methods=COUPLED)
+    md.append("")
+if by["floating"]:
+    md += ["## 10. Floating block (Archimedes)",
+           "",
+           "A 0.2 m soft block (E = 0.2 MPa) of density ratio 0.5 at its floating depth in a 1 m tank of",
+           "water 0.5 m deep; draft / height averaged over 0.5-1 s against the ratio.",
+           ""]
+    md += run_table("floating", "draft error", "draft / height", None, methods=["apic"])
+    md.append("")
+
 # ---- convergence table -----------------------------------------------------------------------
 conv = [("bar", "1. bar: RMS v_com error", METHODS), ("column", "4. hydrostatic column: profile error", FLUIDS),
-        ("standing", "8. standing wave: period error", METHODS)]
+        ("standing", "8. standing wave: period error", METHODS),
+        ("added_mass", "9. added mass: acceleration error at 0.02 s", COUPLED),
+        ("floating", "10. floating block: draft error", ["apic"])]
 if any(by[p] for p, _, _ in conv):
-    md += ["## 9. Convergence under refinement", "",
+    md += ["## 11. Convergence under refinement", "",
            "Errors as dx is halved, the observed order between successive resolutions, log2(e(dx) / e(dx/2)),",
            "and the least-squares slope over all of them.", ""]
     for problem, title, ms in conv:

@@ -56,6 +56,7 @@
 #include "../tests/fluid_helpers.h"
 #include "matpoint/core/errors.h"
 #include "matpoint/grid/mac_grid.h"
+#include "matpoint/scene/scene_loader.h"
 
 using namespace matpoint;
 
@@ -525,12 +526,15 @@ void stability(bool quick) {
         }
 }
 
+#include "coupling_studies.h"
+
 }  // namespace
 
 int main(int argc, char** argv) {
     if (argc < 2) {
         std::fprintf(stderr,
-                     "usage: matpoint_verify bar|disk|disks|column|wave|dambreak|standing|taylor_green|stability|all "
+                     "usage: matpoint_verify bar|disk|disks|column|wave|dambreak|standing|taylor_green|stability|added_mass|"
+                     "floating|all "
                      "[--quick]\n");
         return 2;
     }
@@ -546,6 +550,8 @@ int main(int argc, char** argv) {
         if (what == "standing" || what == "all") standing(quick);
         if (what == "taylor_green" || what == "all") taylor_green(quick);
         if (what == "stability" || what == "all") stability(quick);
+        if (what == "added_mass" || what == "all") added_mass(quick);
+        if (what == "floating" || what == "all") floating(quick);
     } catch (const std::exception& e) {
         std::fprintf(stderr, "matpoint_verify: %s\n", e.what());
         return 1;
