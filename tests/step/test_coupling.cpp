@@ -328,8 +328,8 @@ TEST_CASE("coupling: a neutrally buoyant block in still water stays put: drift u
           "[coupling][2d][long]") {
     // The 0.2 m block of the tank's density fully under water (top 0.1 m below the surface,
     // H = 0.5 m): its weight is the weight of the water it displaces, so the pressure holds it.
-    // Measured: drift +4.0 mm in 2 s (the soft block settles under its own weight first), the
-    // liquid's mean speed 1.0-2.3 mm/s (over 1-2 s 1.5), its fastest particle 3.5-5.4 mm/s.
+    // Measured: drift 4.1 mm in 2 s (the soft block settles under its own weight first), the
+    // liquid's mean speed 1.0-2.3 mm/s (1.6 over 1-2 s), its fastest particle 3.5-5.4 mm/s.
     AnyScene any = load_scene_json(tank_with_block(1000, 0.2, 2e5, 0.3), "neutral.json");
     Simulation<double, 2>& sim = sim_of(any);
     auto centre = [&] {
