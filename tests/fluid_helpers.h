@@ -178,4 +178,25 @@ inline double interpolate(const std::vector<std::pair<double, double>>& r, doubl
     return r.back().second;
 }
 
+/// A floating block's draft over its height in a 1 m wide 2D tank: the water level far from it
+/// (the columns of width dx within 0.2 m of either wall; body 0 is the water) minus the lowest point
+/// of body 1, over height. Particles sit dx/2 apart, so a body's edges lie dx/4 beyond its
+/// outermost ones.
+inline double draft_over_height(const Simulation<double, 2>& sim, double dx, double height) {
+    const auto& p = sim.particles();
+    double bottom = 1, level_sum = 0;
+    int columns = 0;
+    for (int c = 0, n = int(std::lround(1.0 / dx)); c < n; ++c) {
+        const double x0 = c * dx;
+        if (x0 > 0.2 - 1e-9 && x0 < 0.8 - 1e-9) continue;  // away from the block
+        double top = 0;
+        for (std::size_t i = 0; i < p.size(); ++i)
+            if (p.body[i] == 0 && p.x[i][0] >= x0 && p.x[i][0] < x0 + dx) top = std::max(top, p.x[i][1]);
+        level_sum += top + dx / 4, ++columns;
+    }
+    for (std::size_t i = 0; i < p.size(); ++i)
+        if (p.body[i] == 1) bottom = std::min(bottom, p.x[i][1] - dx / 4);
+    return (level_sum / columns - bottom) / height;
+}
+
 }  // namespace matpoint::test

@@ -56,24 +56,6 @@ void added_mass(bool quick) {
         }
 }
 
-/// Water level far from the block (columns within 0.2 m of the walls) minus the block's lowest
-/// point, over its height; particles sit a quarter cell inside their body's edges.
-double draft_over_height(const Simulation<double, 2>& sim, double dx, double height) {
-    const auto& p = sim.particles();
-    double bottom = 1, level = 0;
-    int columns = 0;
-    for (double x0 = 0; x0 + dx < 1.0 + 1e-9; x0 += dx) {
-        if (x0 > 0.2 - 1e-9 && x0 < 0.8 - 1e-9) continue;
-        double top = 0;
-        for (std::size_t i = 0; i < p.size(); ++i)
-            if (p.body[i] == 0 && p.x[i][0] >= x0 && p.x[i][0] < x0 + dx) top = std::max(top, p.x[i][1]);
-        level += top + dx / 4, ++columns;
-    }
-    for (std::size_t i = 0; i < p.size(); ++i)
-        if (p.body[i] == 1) bottom = std::min(bottom, p.x[i][1] - dx / 4);
-    return (level / columns - bottom) / height;
-}
-
 void floating(bool quick) {
     const std::vector<double> dxs = quick ? std::vector<double>{0.04, 0.02} : std::vector<double>{0.04, 0.02, 0.01};
     const double ratio = 0.5, H = 0.2, bottom = 0.5 - ratio * H;
@@ -86,7 +68,7 @@ void floating(bool quick) {
         const auto t0 = std::chrono::steady_clock::now();
         sim.advance_to(0.5);
         double sum = 0;
-        for (int k = 1; k <= 5; ++k) sim.advance_to(0.5 + 0.1 * k), sum += draft_over_height(sim, dx, H);
+        for (int k = 1; k <= 5; ++k) sim.advance_to(0.5 + 0.1 * k), sum += test::draft_over_height(sim, dx, H);
         const double draft = sum / 5;
         row("floating", "apic", dx, info_of(sim), sim.step_index(), seconds_since(t0), std::abs(draft / ratio - 1),
             "draft_rel", "draft_over_height=" + std::to_string(draft));

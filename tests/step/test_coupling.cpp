@@ -11,6 +11,7 @@
 
 #include "matpoint/core/errors.h"
 #include "matpoint/scene/scene_loader.h"
+#include "../fluid_helpers.h"
 
 using namespace matpoint;
 using nlohmann::json;
@@ -59,24 +60,6 @@ json cube_in_tank_3d(double dx) {
 
 Simulation<double, 2>& sim_of(AnyScene& any) { return *std::get<LoadedScene<2>>(any).sim; }
 
-/// The block's draft (water level far from it - its lowest point) over its height: particles
-/// are dx/2 apart, so the body's edges lie dx/4 beyond the outermost ones.
-double draft_ratio(const Simulation<double, 2>& sim, double dx) {
-    const auto& p = sim.particles();
-    double bottom = 1, level_sum = 0;
-    int columns = 0;
-    for (int c = 0; c < 50; ++c) {
-        const double x0 = c * dx;
-        if (x0 > 0.2 - 1e-9 && x0 < 0.8 - 1e-9) continue;  // away from the block
-        double top = 0;
-        for (std::size_t i = 0; i < p.size(); ++i)
-            if (p.body[i] == 0 && p.x[i][0] >= x0 && p.x[i][0] < x0 + dx) top = std::max(top, p.x[i][1]);
-        level_sum += top + dx / 4, ++columns;
-    }
-    for (std::size_t i = 0; i < p.size(); ++i)
-        if (p.body[i] == 1) bottom = std::min(bottom, p.x[i][1] - dx / 4);
-    return (level_sum / columns - bottom) / 0.2;
-}
 
 }  // namespace
 
@@ -96,7 +79,7 @@ TEST_CASE("coupling: floating blocks of density ratio 0.25, 0.5, 0.75 float at d
         double mean = 0;
         for (int k = 0; k <= 10; ++k) {
             sim.advance_to(0.5 + 0.05 * k);
-            mean += draft_ratio(sim, 0.02) / 11;
+            mean += test::draft_over_height(sim, 0.02, 0.2) / 11;
         }
         std::cout << "floating block, density ratio " << ratio << ": draft / height " << mean << "\n";
         CHECK(mean == Approx(ratio).epsilon(0.05));

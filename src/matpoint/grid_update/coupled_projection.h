@@ -45,6 +45,7 @@
 
 #include "matpoint/core/pcg.h"
 #include "matpoint/grid/mac_grid.h"
+#include "matpoint/grid_update/mac_update.h"
 #include "matpoint/grid_update/pressure_projection.h"
 
 namespace matpoint {
@@ -100,19 +101,6 @@ struct SolidFaces {
         return rho_dx_d * f.share * f.share * k / (f.mass * f.mass);
     }
 };
-
-/// The part W_f of the kernel around the lower face of cell i along a that lies inside the domain:
-/// prod_b (F(d_lo) + F(d_hi) - 1), d the distances [cells] from the face to the walls of axis b.
-template <class Kernel, class T, int dim>
-double kernel_part_inside(const MacGrid<T, dim>& mac, std::size_t i, int a) {
-    double inside = 1;
-    const IVec<dim>& g = mac.coords(i);
-    for (int b = 0; b < dim; ++b) {
-        const double d_lo = g[b] + (b == a ? 0.0 : 0.5), d_hi = mac.domain_cells()[b] - d_lo;
-        inside *= std::max(1e-6, Kernel::cdf(d_lo) + Kernel::cdf(d_hi) - 1.0);
-    }
-    return inside;
-}
 
 /// The liquid's mass fraction of each fluid face's cell volume, w_f = m_f / (rho_f dx^d W_f): m_f
 /// the face's P2G mass, W_f the part of the kernel inside the domain (a Shepard correction for

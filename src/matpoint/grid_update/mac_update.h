@@ -110,26 +110,30 @@ void extrapolate_velocities(MacGrid<T, dim>& mac, Known& known, int layers) {
     }
 }
 
-/// Cumulative integral F(s) = int_{-inf}^{s} N(x) dx of the quadratic B-spline N: the density a
-/// cell centre sees (as a fraction of rest) when liquid fills everything below a flat surface at
-/// signed distance s [cells] from it.
-inline double quadratic_bspline_cdf(double s) { return QuadraticKernel::cdf(s); }
+/// The part W of the kernel around a point of cell i that lies inside the domain:
+/// prod_b (F(d_lo) + F(d_hi) - 1), d the distances [cells] from the point to the walls of axis b
+/// and F = Kernel::cdf. The point is the cell's centre (axis < 0) or its lower face along axis. A
+/// full cell (or face) next to a wall reads W of rest through the kernel (1/6 light for the
+/// quadratic B-spline's centre one cell in), so densities and face masses are divided by it.
+template <class Kernel, class T, int dim>
+double kernel_part_inside(const MacGrid<T, dim>& mac, std::size_t i, int axis = -1) {
+    double inside = 1;
+    const IVec<dim>& g = mac.coords(i);
+    for (int b = 0; b < dim; ++b) {
+        const double d_lo = g[b] + (b == axis ? 0.0 : 0.5), d_hi = mac.domain_cells()[b] - d_lo;
+        inside *= std::max(1e-6, Kernel::cdf(d_lo) + Kernel::cdf(d_hi) - 1.0);
+    }
+    return inside;
+}
 
-/// rho_c /= dx^dim W_c, W_c the part of the kernel inside the domain (see cell_densities).
+/// rho_c /= dx^dim W_c, W_c the part of the quadratic kernel inside the domain (see cell_densities).
 template <class T, int dim>
 void divide_by_cell_volume_inside(const MacGrid<T, dim>& mac, std::vector<T>& rho) {
     T cell_volume = T(1);
     for (int a = 0; a < dim; ++a) cell_volume *= mac.dx();
     parallel_ranges(mac.size(), 8192, [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t i = r.begin(); i != r.end(); ++i) {
-            double inside = 1;
-            const IVec<dim>& g = mac.coords(i);
-            for (int a = 0; a < dim; ++a) {
-                const double d_lo = g[a] + 0.5, d_hi = mac.domain_cells()[a] - (g[a] + 0.5);
-                inside *= std::max(1e-6, quadratic_bspline_cdf(d_lo) + quadratic_bspline_cdf(d_hi) - 1.0);
-            }
-            rho[i] /= cell_volume * T(inside);
-        }
+        for (std::size_t i = r.begin(); i != r.end(); ++i)
+            rho[i] /= cell_volume * T(kernel_part_inside<QuadraticKernel>(mac, i));
     });
 }
 
@@ -171,7 +175,9 @@ std::vector<T> cell_densities(const MacGrid<T, dim>& mac, const ParticleSet<T, d
     return rho;
 }
 
-/// s with F(s) = f for f in [0, 1]: 6 bisection steps on [-1.5, 1.5] (F is monotone there), then
+/// s with F(s) = f for f in [0, 1], F the quadratic B-spline's cumulative integral (the density a
+/// cell centre sees, as a fraction of rest, when liquid fills everything below a flat surface at
+/// signed distance s [cells] from it): 6 bisection steps on [-1.5, 1.5] (F is monotone there), then
 /// Newton with F' = N (the quadratic B-spline) kept inside the bracket: 1e-12 cells in 3-4 steps
 /// (40 bisection steps before: a tenth of the projection step, measured).
 inline double inverse_quadratic_bspline_cdf(double f) {
@@ -180,14 +186,14 @@ inline double inverse_quadratic_bspline_cdf(double f) {
     double lo = -1.5, hi = 1.5;
     for (int it = 0; it < 6; ++it) {
         const double mid = 0.5 * (lo + hi);
-        (quadratic_bspline_cdf(mid) < f ? lo : hi) = mid;
+        (QuadraticKernel::cdf(mid) < f ? lo : hi) = mid;
     }
     double s = 0.5 * (lo + hi);
     for (int it = 0; it < 6; ++it) {
         const double a = std::abs(s);
         const double N = a < 0.5 ? 0.75 - a * a : 0.5 * (1.5 - a) * (1.5 - a);
         if (!(N > 1e-14)) break;
-        const double next = s - (quadratic_bspline_cdf(s) - f) / N;
+        const double next = s - (QuadraticKernel::cdf(s) - f) / N;
         if (!(next > lo && next < hi)) break;
         const bool done = std::abs(next - s) < 1e-13;
         s = next;
