@@ -106,6 +106,8 @@ TEST_CASE("scene: bad input is one line naming the file and the JSON pointer", "
     CHECK(error_of(dam_break(), {"/bodies/1/initial_state=\"hydrostatic\""}).find(
               f + "/bodies/1/initial_state: \"hydrostatic\" needs a volumetric_fluid material") == 0);
     CHECK(error_of(dam_break(), {"/solver/cfl=2"}) == f + "/solver/cfl: must be at most 1 with MPM bodies, got 2");
+    CHECK(error_of(dam_break(), {"/solver/fluid=\"projection\"", "/bodies/0/fixed=true"}).find(
+              f + "/bodies/0/fixed: only MPM bodies can be held in place") == 0);
     CHECK(error_of(dam_break(), {"/solver/advection=\"rk3\""}) ==
           f + "/solver/advection: unknown value \"rk3\" (known: euler, rk2, rk4)");
     for (const std::string& e : {error_of(dam_break(), {"/solver/cfl=0"}), error_of(dam_break(), {"/end_time=\"soon\""})})

@@ -69,7 +69,8 @@ TEST_CASE("coupling: floating blocks of density ratio 0.25, 0.5, 0.75 float at d
     // Each starts at its floating depth at rest; the draft is averaged over 0.5 .. 1 s (the
     // start's small heave, 0.6 s period, averages out). Before the coupling the blocks fell
     // through the water at g; with the pressure sampled half a cell from the body and no
-    // carried liquid they floated half a cell high (0.45 for 0.5 at dx = H/10).
+    // carried liquid they floated half a cell high (0.45 for 0.5 at dx = H/10). Measured 0.2466,
+    // 0.5019, 0.7503 (0.249, 0.505, 0.757 with the smeared face shares before the geometric ones).
     for (double ratio : {0.25, 0.5, 0.75}) {
         // A soft block (E = 20 kPa, nu = 0.3) keeps the step large; a floating block feels at most
         // rho g draft = 1.5 kPa, so its volume changes by under 5% at the bottom, 2% on average.
@@ -90,8 +91,8 @@ TEST_CASE("coupling: a floating block in 3D (density ratio 0.5) floats at draft 
           "(Archimedes)",
           "[long][coupling][3d]") {
     // A 0.2 m cube of density 500 at its floating depth in a 1 x 0.8 x 0.6 m tank, water 0.5 m
-    // deep, dx = H/8 (155k particles); the draft is averaged over 0.5 .. 0.8 s. Measured: 0.491
-    // (0.474 at dx = H/5).
+    // deep, dx = H/8 (155k particles); the draft is averaged over 0.5 .. 0.8 s. Measured: 0.506
+    // (0.491 with the smeared face shares; 0.474 at dx = H/5 with those).
     const json scene = cube_in_tank_3d(0.025);
     AnyScene any = load_scene_json(scene, "floating_3d.json");
     Simulation<double, 3>& sim = *std::get<LoadedScene<3>>(any).sim;
@@ -259,13 +260,15 @@ TEST_CASE("coupling: solver.coupling one_way keeps the bodies as walls the liqui
 }
 
 TEST_CASE("coupling: no gravity, a block pushed through a liquid blob keeps the total momentum: to 1e-6 with "
-          "coupled_face_mass particles, within 2% with volume",
+          "coupled_face_mass particles, within 6% with volume",
           "[coupling][2d][long]") {
     // A 1 x 0.8 m blob in a 1.6 x 1.2 m box (it reaches no wall in 0.5 s), a 0.2 m neutral jelly
     // block inside it started at 0.5 m/s: only the pressure between them acts. The pressure's
     // impulses cancel face by face (grid_update/coupled_projection.h); the particles' total keeps
     // them where each face weighs its P2G mass (measured 1e-15), and drifts by
-    // sum (m_f - rho dx^d A_f) du_f where it weighs its volume (measured -1.0% in 0.5 s).
+    // sum (m_f - rho dx^d A_f) du_f where it weighs its volume: measured -4.8% in 0.5 s (-1.0%
+    // with the smeared face shares and P2G carried masses, which put Archimedes' force 1.5% high
+    // at dx = H / 10: volume weights trade the momentum for the hydrostatic balance).
     auto drift = [](const char* face_mass) {
         const json scene = {
             {"dim", 2},
@@ -302,18 +305,23 @@ TEST_CASE("coupling: no gravity, a block pushed through a liquid blob keeps the 
     const Eigen::Vector2d exact = drift("particles"), volume = drift("volume");
     CHECK(std::abs(exact[0]) < 1e-6);
     CHECK(std::abs(exact[1]) < 1e-6);
-    CHECK(std::abs(volume[0]) < 0.02);
+    CHECK(std::abs(volume[0]) < 0.06);
     CHECK(std::abs(volume[1]) < 1e-6);  // symmetric about the blob's mid-line
 }
 
 TEST_CASE("coupling: a neutrally buoyant block in still water stays put: drift under dx/2, liquid under 1e-3 sqrt(g H) "
           "in 2 s",
           "[coupling][2d][long]") {
-    // The 0.2 m block of the tank's density fully under water (top 0.1 m below the surface,
-    // H = 0.5 m): its weight is the weight of the water it displaces, so the pressure holds it.
-    // Measured: drift 4.1 mm in 2 s (the soft block settles under its own weight first), the
-    // liquid's mean speed 1.0-2.3 mm/s (1.6 over 1-2 s), its fastest particle 3.5-5.4 mm/s.
-    AnyScene any = load_scene_json(tank_with_block(1000, 0.2, 2e5, 0.3), "neutral.json");
+    // The 0.2 m block fully under water (top 0.1 m below the surface, H = 0.5 m), its weight the
+    // weight of the water it displaces, so the pressure holds it. An elastic block under
+    // water shrinks by J = 1 - p / K (K the bulk modulus, p = rho g depth at its centre), so it is
+    // neutral at density rho_f J (998.8 kg/m^3 here; 1000 sinks, by 0.12% of g; a block of
+    // E = 2e5 shrinks 1.2% and sinks 4 cm in 2 s). Measured: drift 0.54 mm in 2 s, the liquid's
+    // mean speed 0.34 mm/s over 1-2 s (22 mm and 7.9 mm/s when the smeared face shares put the
+    // buoyancy 1.5% high).
+    const double E = 2e6, nu = 0.3, K = E / (3 * (1 - 2 * nu)), depth = 0.5 - 0.3;
+    const double density = 1000 * (1 - 1000 * 9.81 * depth / K);
+    AnyScene any = load_scene_json(tank_with_block(density, 0.2, E, nu), "neutral.json");
     Simulation<double, 2>& sim = sim_of(any);
     auto centre = [&] {
         Eigen::Vector2d c(0, 0);
@@ -336,7 +344,44 @@ TEST_CASE("coupling: a neutrally buoyant block in still water stays put: drift u
         speed_sum += sum / n, ++samples;
     }
     const double mean_speed = speed_sum / samples, limit = 1e-3 * std::sqrt(9.81 * 0.5);
-    std::cout << "neutral block: drift " << worst_drift << " m in 2 s, liquid mean speed " << mean_speed << " m/s over 1-2 s\n";
+    std::cout << "neutral block (" << density << " kg/m^3): drift " << worst_drift << " m in 2 s, liquid mean speed "
+              << mean_speed << " m/s over 1-2 s\n";
     CHECK(worst_drift < 0.5 * 0.02);
     CHECK(mean_speed < limit);
+}
+
+TEST_CASE("coupling: a fixed body fully under water feels the weight of the water it displaces within 1% (Archimedes)",
+          "[coupling][2d]") {
+    // The 0.2 m block held in place (`"fixed": true`), its top 0.1 m under the surface of still
+    // water 0.5 m deep, dx = H / 25: the liquid's force on it is rho_f g V = 1000 * 9.81 * 0.04 =
+    // 392.4 N/m upward (Archimedes), whatever the block's own density, and nothing sideways. Its
+    // faces on the cells' faces, a quarter and half a cell off them. Measured: 392.30, 392.21,
+    // 392.27 N/m (-0.03%; the smeared face shares and the P2G carried masses gave +1.5%, +4.9%,
+    // +1.1%).
+    const double expected = 1000 * 9.81 * 0.2 * 0.2;
+    for (double bottom : {0.2, 0.205, 0.21}) {
+        json scene = tank_with_block(3000, bottom, 2e5, 0.3);
+        scene["bodies"][1]["fixed"] = true;
+        AnyScene any = load_scene_json(scene, "archimedes.json");
+        Simulation<double, 2>& sim = sim_of(any);
+        double top0 = 0;
+        for (std::size_t i = 0; i < sim.particles().size(); ++i)
+            if (sim.particles().body[i] == 1) top0 = std::max(top0, sim.particles().x[i][1]);
+        Eigen::Vector2d mean(0, 0);
+        const int samples = 10;
+        for (int k = 1; k <= samples; ++k) {
+            sim.advance_to(0.05 * k);
+            REQUIRE(sim.fluid_forces().size() == 2);
+            CHECK(sim.fluid_forces()[0].norm() == 0.0);  // the water is no fixed body
+            mean += sim.fluid_forces()[1] / samples;
+        }
+        double top = 0;
+        for (std::size_t i = 0; i < sim.particles().size(); ++i)
+            if (sim.particles().body[i] == 1) top = std::max(top, sim.particles().x[i][1]);
+        std::cout << "fixed submerged block, bottom at " << bottom << " m: liquid's force " << mean.transpose()
+                  << " N/m over 0.05-0.5 s (expected 0 " << expected << ")\n";
+        CHECK(mean[1] == Approx(expected).epsilon(0.01));
+        CHECK(std::abs(mean[0]) < 1e-3 * expected);
+        CHECK(top == top0);  // held: the top row of particles has not moved
+    }
 }

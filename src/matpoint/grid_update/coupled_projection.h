@@ -67,7 +67,11 @@ struct SolidFaces {
     /// face wholly the solid's moves the liquid beside it at the body's normal velocity: its
     /// liquid mass and momentum join the corner nodes in J's shares, two_way_coupling.h).
     std::vector<Vec<double, dim>> node_mass;
-    std::vector<char> node_free;              ///< takes the pressure impulse (not held by a wall or collider)
+    std::vector<char> node_free;              ///< takes the pressure impulse (not held by a wall, collider or fixed body)
+    /// Held nodes: the momentum of the liquid they carry [kg m/s] (it stops on the holder), and
+    /// after the solve the pressure impulse they take instead of passing it on [N s]. Their sum
+    /// over a fixed body's nodes, over dt, is the liquid's force on it.
+    std::vector<Vec<double, dim>> carried, held_impulse;
     std::vector<Vec<double, dim>> velocity;   ///< node velocities v* before the solve, then after [m/s]
     std::vector<std::int64_t> node_index;     ///< the node's storage index in the MPM grid
     double rho_dx_d = 0;                      ///< rho_f dx^d [kg]
@@ -90,6 +94,18 @@ struct SolidFaces {
                 if (n >= 0 && node_free[std::size_t(n)])
                     dv[std::size_t(n)][f.axis] -= g * body_mass[std::size_t(n)] / node_mass[std::size_t(n)][f.axis];
         }
+    }
+
+    /// The pressure impulses on the held nodes for the face differences dq (zero on free nodes).
+    std::vector<Vec<double, dim>> held_impulses(const std::vector<double>& dq) const {
+        std::vector<Vec<double, dim>> J(node_mass.size(), Vec<double, dim>::Zero());
+        for (std::size_t k = 0; k < faces.size(); ++k) {
+            const Face& f = faces[k];
+            const double g = rho_dx_d * f.share * dq[k] / f.mass;
+            for (std::int32_t n : f.node)
+                if (n >= 0 && !node_free[std::size_t(n)]) J[std::size_t(n)][f.axis] -= g * body_mass[std::size_t(n)];
+        }
+        return J;
     }
 
     /// rho_f dx^d A_s^2 (J M^-1 J^T)_ff for one face: its own term of L's diagonal.
@@ -252,8 +268,10 @@ SolveReport project_coupled(MacGrid<T, dim>& mac, const PoissonSystem& P, const 
     for (int a = 0; a < dim; ++a)
         for (std::size_t i = 0; i < mac.size(); ++i) mac.u[a][i] += (fluid ? fluid->scale[a][i] : T(1)) * du[a][i];
     std::vector<Vec<double, dim>> dv;
-    solid.node_impulses(L.differences(q), dv);
+    const std::vector<double> dq = L.differences(q);
+    solid.node_impulses(dq, dv);
     for (std::size_t n = 0; n < dv.size(); ++n) solid.velocity[n] += dv[n];
+    solid.held_impulse = solid.held_impulses(dq);
     for (const auto& f : solid.faces)
         if (mac.kind[f.axis][std::size_t(f.cell)] != FaceKind::fluid)
             mac.u[f.axis][std::size_t(f.cell)] = T(solid.face_velocity(f, solid.velocity));

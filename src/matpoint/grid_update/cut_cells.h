@@ -43,6 +43,21 @@ inline double triangle_open_fraction(double a, double b, double c) {
     return 1 - v[0] * v[0] / ((v[1] - v[0]) * (v[2] - v[0]));  // one negative vertex
 }
 
+/// Fraction of a MAC face where the multilinear interpolant of its corner values is positive:
+/// corners in face_corner_nodes' order (mac_stencil.h: bit k of the index steps the k-th
+/// tangential axis). 2D: the segment's fraction; 3D: the square cut into 4 triangles around its
+/// centre, valued at the corners' mean.
+template <int dim>
+double face_positive_fraction(const std::array<double, std::size_t(1) << (dim - 1)>& v) {
+    if constexpr (dim == 2) {
+        return segment_open_fraction(v[0], v[1]);
+    } else {
+        const double c = 0.25 * (v[0] + v[1] + v[2] + v[3]);
+        return 0.25 * (triangle_open_fraction(v[0], v[1], c) + triangle_open_fraction(v[1], v[3], c) +
+                       triangle_open_fraction(v[3], v[2], c) + triangle_open_fraction(v[2], v[0], c));
+    }
+}
+
 /// The colliders as seen by the MAC faces at time t.
 template <class T, int dim>
 struct CutFaces {

@@ -87,6 +87,7 @@ struct BodySpec {
     AngularVec<double, dim> angular_velocity = AngularVec<double, dim>::Zero();
     bool hydrostatic = false;
     std::optional<bool> slip;  ///< `coupling.slip`: how a projection liquid flows along this MPM body
+    bool fixed = false;        ///< `fixed`: held in place (BodyInfo::fixed)
     std::string shape_pointer, ppc_pointer, initial_pointer;  ///< for the messages of validate and build
 };
 
@@ -254,6 +255,7 @@ BodySpec<dim> parse_body(JsonReader& b, std::size_t bi, std::map<std::string, in
     body.angular_velocity = read_angular_velocity<dim>(b);
     const std::string initial = b.choice("initial_state", {"rest", "hydrostatic"}, "rest");
     body.hydrostatic = initial == "hydrostatic";
+    body.fixed = b.boolean_or("fixed", false);
     if (b.has("coupling")) {
         JsonReader c = b.object("coupling");
         if (c.has("slip")) body.slip = c.boolean_or("slip", true);
@@ -269,12 +271,16 @@ BodySpec<dim> parse_body(JsonReader& b, std::size_t bi, std::map<std::string, in
     resolved["name"] = body.name;
     resolved["initial_state"] = initial;
     if (body.slip) resolved["coupling"]["slip"] = *body.slip;
+    resolved["fixed"] = body.fixed;
     resolved["velocity"] = std::vector<double>(body.velocity.data(), body.velocity.data() + dim);
     const AngularVec<double, dim>& omega = body.angular_velocity;
     resolved["angular_velocity"] =
         dim == 2 ? json(omega[0]) : json(std::vector<double>(omega.data(), omega.data() + omega.size()));
     // Hydrostatic start of an MPM fluid (an incompressible one has J = 1 at any depth).
     const Material<T, dim>& material = spec.materials[std::size_t(body.material)];
+    if (body.fixed && material.projection())
+        b.fail("fixed", "only MPM bodies can be held in place; body \"" + body.name + "\" is the projection fluid \"" +
+                            material.name + "\"");
     if (body.hydrostatic && !material.projection() && !std::holds_alternative<VolumetricFluid<T, dim>>(material.model))
         b.fail("initial_state", "\"hydrostatic\" needs a volumetric_fluid material, body \"" + body.name + "\" is " +
                                     material.model_name());
@@ -426,7 +432,7 @@ void add_particles(const SceneSpec<T, dim>& spec, const BodySpec<dim>& body, Sim
             top = std::max(top, body.shape.type == ShapeType::box ? up.dot(corner) : up.dot(body.shape.center) + body.shape.radius);
         }
     }
-    const int index = sim.add_body(body.name, body.material, body.slip);
+    const int index = sim.add_body(body.name, body.material, body.slip, body.fixed);
     sim.particles().reserve(sim.particles().size() + xs.size());  // exact: no doubling growth
     for (const auto& x : xs) {
         Vec<double, dim> v = body.velocity;

@@ -3,6 +3,7 @@
 ///   particles -(1) P2G-> grid -(2) grid update-> grid -(3) G2P-> particles -(4) particle update,
 /// on the particles of the materials it owns [Jiang et al. 2016, course notes; Hu et al. 2018].
 /// It owns its grid and the grid's sort scratch; the step reads the plan made once from the scene.
+#include <cstdint>
 #include <string>
 #include <utility>
 #include <vector>
@@ -10,6 +11,7 @@
 #include "matpoint/core/stage_times.h"
 #include "matpoint/g2p/grid_to_particles.h"
 #include "matpoint/grid/sparse_grid.h"
+#include "matpoint/grid_update/fixed_bodies.h"
 #include "matpoint/grid_update/grid_update.h"
 #include "matpoint/p2g/particles_to_grid.h"
 #include "matpoint/particle_update/update_particles.h"
@@ -63,12 +65,19 @@ public:
             particles_to_grid<Kernel>(c.particles, c.materials, m_mpm, m_plan, dt, m_grid);
         });
     }
-    /// (2) Velocities, gravity, walls, colliders at the end of the step; returns the colliders' work [J].
+    /// (2) Velocities, gravity, walls, colliders at the end of the step, then the fixed bodies'
+    /// nodes held at rest; returns the colliders' work [J].
     double update_grid(StepContext<T, dim>& c, T dt) {
         StageTimer timer(c.times.grid);
         apply_grid_forces(m_grid, m_plan, dt);
         apply_boundary_conditions(m_grid, m_plan);
-        return c.colliders.empty() ? 0.0 : apply_collider_conditions(m_grid, c.colliders, double(c.time + dt));
+        const double work = c.colliders.empty() ? 0.0 : apply_collider_conditions(m_grid, c.colliders, double(c.time + dt));
+        m_fixed_holder.clear();
+        if (m_any_fixed)
+            dispatch_kernel(m_plan.kernel, [&](auto kernel) {
+                m_fixed_holder = hold_fixed_nodes<decltype(kernel)>(m_grid, c.particles, m_fixed, m_plan.keep_old_velocity);
+            });
+        return work;
     }
     /// (3) G2P from the grid of this step.
     void transfer_to_particles(StepContext<T, dim>& c) {
@@ -87,6 +96,14 @@ public:
     /// The grid between (2) and (3), for the two-way coupled pressure solve that pushes its nodes.
     SparseGrid<T, dim>& coupled_grid() { return m_grid; }
     const MaterialMask& materials_owned() const { return m_mpm; }
+    /// Which bodies are fixed (per body; grid_update/fixed_bodies.h).
+    void set_fixed_bodies(std::vector<char> fixed) {
+        m_fixed = std::move(fixed);
+        m_any_fixed = false;
+        for (char f : m_fixed) m_any_fixed = m_any_fixed || f;
+    }
+    /// Per node of this step's grid, the fixed body holding it (-1: none); empty without fixed bodies.
+    const std::vector<std::int32_t>& fixed_holder() const { return m_fixed_holder; }
 
     /// The stages in words, e.g. "MPM (quadratic, APIC): sort by block, P2G with stress, grid update
     /// (gravity, slip walls), G2P, particle update (F, J)". walls: the walls and colliders in words.
@@ -101,6 +118,9 @@ private:
     StepPlan<T, dim> m_plan;
     MaterialMask m_mpm;
     SparseGrid<T, dim> m_grid;
+    std::vector<char> m_fixed;
+    bool m_any_fixed = false;
+    std::vector<std::int32_t> m_fixed_holder;
 };
 
 }  // namespace matpoint

@@ -331,7 +331,7 @@ private:
         const SolveReport r = project_coupled(m_mac, poisson, share, fluid ? &*fluid : nullptr, surface, solid, m_density, dt,
                                               m_settings.pressure_tolerance, m_settings.pressure_max_iterations,
                                               m_settings.pressure_preconditioner);
-        bodies.coupled->write_back(solid);
+        bodies.coupled->write_back(solid, dt);
         bodies.held = bodies.coupled->set_body_velocities(m_mac, bodies.cells);
         return r;
     }

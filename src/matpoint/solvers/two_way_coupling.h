@@ -8,11 +8,14 @@
 /// What the fluid sees of the bodies:
 ///   - a MAC cell holding MPM particles and no fluid particle is solid; the faces between it and
 ///     a fluid cell are wholly the solid's (A_s = 1);
-///   - other faces of fluid cells take the solid share A_s = the mean over the face's corner nodes
-///     of the solid volume fraction phi_n = sum_p V_p N_n(x_p) / dx^d (tent weights, V_p = J m / rho);
-///   - the nodes on the domain walls' band and inside colliders are held (no impulse);
-///   - the liquid on the faces wholly the body's, and the liquid the kernel puts on faces inside
-///     the body, moves with the body's nodes along that axis (carry_liquid);
+///   - other faces of fluid cells take a solid share A_s from the solid volume fraction of the
+///     nodes, phi_n = sum_p V_p N_n(x_p) / dx^d (tent weights, V_p = J m / rho): with volume
+///     weights the part of the face inside the zero of phi - 1/2 (a flat surface through a node
+///     has phi = 1/2 there), with P2G masses the corners' mean phi (coupled_face);
+///   - the nodes on the domain walls' band, inside colliders and under fixed bodies are held (no
+///     impulse; a fixed body's nodes sum the liquid's force on it);
+///   - the liquid between the last pressure sample and the body's surface moves with the body's
+///     nodes along the face's axis (carry_liquid);
 ///   - slip bodies: the liquid slides along them (faces inside them without liquid take
 ///     velocities extrapolated from the liquid); no-slip bodies (`coupling.slip: false`, the
 ///     default beside a viscous liquid): the faces inside them carry the body's velocity, in the
@@ -27,6 +30,7 @@
 #include "matpoint/grid/mac_stencil.h"
 #include "matpoint/grid/sparse_grid.h"
 #include "matpoint/grid_update/coupled_projection.h"
+#include "matpoint/grid_update/cut_cells.h"
 #include "matpoint/grid_update/grid_update.h"
 #include "matpoint/materials/material.h"
 #include "matpoint/particles/material_runs.h"
@@ -46,6 +50,15 @@ struct MpmBodiesInFluid {
     const std::vector<Collider<dim>>& colliders;
     double time;                              ///< the end of the step
     const std::vector<char>& no_slip;         ///< per body
+    /// Per MPM node, the fixed body holding it (-1: none; empty: no fixed body; mpm_solver.h).
+    const std::vector<std::int32_t>& fixed_holder;
+    /// Where the liquid's force on each body goes [N] (null: not wanted); only fixed bodies take
+    /// one (the free bodies' share of the impulses is in their nodes' velocities).
+    std::vector<Vec<double, dim>>* fluid_force = nullptr;
+    /// The liquid faces weigh rho_f dx^d A_f (`solver.coupled_face_mass: volume`), not their P2G
+    /// masses: the body's face shares and the liquid it carries are then measured from its
+    /// geometry (see coupled_face and carry_liquid).
+    bool volume_weights = true;
 
     /// Air cells holding an MPM particle become solid (faces reclassified); per cell, the body kind.
     std::vector<BodyCell> mark_solid_cells(MacGrid<T, dim>& mac, const ParticleSet<T, dim>& p) const {
@@ -102,7 +115,7 @@ struct MpmBodiesInFluid {
                 const bool body = b_hi != BodyCell::none || b_lo != BodyCell::none;
                 const bool wall = k == FaceKind::wall && body;
                 const bool sticks = b_hi == BodyCell::no_slip || b_lo == BodyCell::no_slip;
-                const bool carried = k == FaceKind::inside && body && mac.weight[a][i] > T(0);
+                const bool carried = carries(mac, i, a, cells);
                 if ((wall || sticks || carried) && face_velocity(mac, i, a, mac.u[a][i])) set[a][i] = 1;
             }
         }
@@ -135,8 +148,9 @@ struct MpmBodiesInFluid {
         return phi;
     }
 
-    /// Whether MPM node n is held: on the domain walls' band or inside a collider.
+    /// Whether MPM node n is held: held by a fixed body, on the domain walls' band or inside a collider.
     bool held(std::int64_t n, const WallNodes<T, dim>& walls) const {
+        if (!fixed_holder.empty() && fixed_holder[std::size_t(n)] >= 0) return true;
         const IVec<dim> g = grid.node_coords(std::size_t(n));
         if (walls.contains(g)) return true;
         const Vec<double, dim> x = grid.node_position(g).template cast<double>();
@@ -172,7 +186,7 @@ struct MpmBodiesInFluid {
                 S.faces.push_back(f);
             }
         }
-        carry_liquid(mac, liquid_u, S);
+        carry_liquid(mac, liquid_u, phi, S);
         open.assign(mac.size(), 0);
         for (const auto& f : S.faces) {
             bool any_free = false;
@@ -185,10 +199,17 @@ struct MpmBodiesInFluid {
     }
 
     /// Writes the free nodes' velocities after the solve back to the MPM grid. A held node keeps
-    /// its wall or collider velocity: the liquid it carried and its impulse go to the wall.
-    void write_back(const SolidFaces<dim>& S) const {
-        for (std::size_t n = 0; n < S.node_index.size(); ++n)
-            if (S.node_free[n]) grid.velocity()[std::size_t(S.node_index[n])] = S.velocity[n].template cast<T>();
+    /// its wall, collider or fixed body's velocity: the liquid it carried and its impulse go to
+    /// the holder; on a fixed body's nodes they sum, over dt, to the liquid's force on it.
+    void write_back(const SolidFaces<dim>& S, T dt) const {
+        if (fluid_force) fluid_force->assign(no_slip.size(), Vec<double, dim>::Zero());
+        for (std::size_t n = 0; n < S.node_index.size(); ++n) {
+            const std::size_t g = std::size_t(S.node_index[n]);
+            if (S.node_free[n])
+                grid.velocity()[g] = S.velocity[n].template cast<T>();
+            else if (fluid_force && !fixed_holder.empty() && fixed_holder[g] >= 0)
+                (*fluid_force)[std::size_t(fixed_holder[g])] += (S.held_impulse[n] + S.carried[n]) / double(dt);
+        }
     }
 
 private:
@@ -202,35 +223,103 @@ private:
         S.node_mass.push_back(Vec<double, dim>::Constant(S.body_mass.back()));
         S.node_free.push_back(!held(n, walls));
         S.velocity.push_back(grid.velocity()[std::size_t(n)].template cast<double>());
+        S.carried.push_back(Vec<double, dim>::Zero());
         S.node_index.push_back(n);
         return l;
     }
 
     /// The liquid on the faces wholly the body's (between a fluid cell and a body cell, or inside
-    /// the body where the liquid's kernel reaches) moves at the body's velocity along the face's
-    /// axis: its P2G mass m_f and momentum m_f u*_f join the face's corner
-    /// nodes along the face's axis in J's shares m_n / S_f, so that the liquid's G2P from the face,
-    /// m_f (J v)_f, takes back exactly what the nodes carry (momentum is kept). Without it the
-    /// liquid's weight on the half cell between the last pressure sample and the body would never
-    /// reach the body, which then floats half a cell high.
-    void carry_liquid(const MacGrid<T, dim>& mac, const std::array<std::vector<T>, dim>& liquid_u, SolidFaces<dim>& S) const {
+    /// the body along the face's axis: carries) moves at the body's velocity along the face's
+    /// axis: its mass and momentum join the face's corner nodes along that axis in J's shares
+    /// m_n / S_f. Without it the weight of the liquid between the last pressure sample (the fluid
+    /// cell's centre) and the body would never reach the body, which then floats half a cell high.
+    ///   - volume weights: the liquid between the fluid cell's centre and the body's surface, of
+    ///     mass rho_f dx^d (1/2 - t)+, t the surface's distance from the face into the cell in
+    ///     cells (the zero of phi - 1/2 between the face and the opposite face, by their corners'
+    ///     means). That is the liquid the volume-weighted solve leaves out: a fixed block under
+    ///     water then feels Archimedes' force whether its faces lie on the cells' faces or not.
+    ///     Faces inside the body carry none (their liquid is counted in the cells beyond).
+    ///   - P2G masses: the face's P2G mass m_f and momentum m_f u*_f, inside faces too, so that the
+    ///     liquid's G2P from the face, m_f (J v)_f, takes back exactly what the nodes carry.
+    /// A held node keeps its velocity: the liquid's momentum it carries is kept apart (S.carried)
+    /// and stops there.
+    void carry_liquid(const MacGrid<T, dim>& mac, const std::array<std::vector<T>, dim>& liquid_u, const std::vector<double>& phi,
+                      SolidFaces<dim>& S) const {
         std::vector<Vec<double, dim>> momentum(S.node_mass.size());
         for (std::size_t n = 0; n < momentum.size(); ++n) momentum[n] = S.node_mass[n].cwiseProduct(S.velocity[n]);
         std::vector<Vec<double, dim>> mass = S.node_mass;
         for (const auto& f : S.faces) {
             const std::size_t i = std::size_t(f.cell);
-            const double m_f = double(mac.weight[f.axis][i]);
             const FaceKind k = mac.kind[f.axis][i];
-            if ((k != FaceKind::wall && k != FaceKind::inside) || !(m_f > 0)) continue;
+            if ((k != FaceKind::wall && k != FaceKind::inside) || !(mac.weight[f.axis][i] > T(0))) continue;
+            if (volume_weights && k == FaceKind::inside) continue;
+            const double m_f = volume_weights ? S.rho_dx_d * std::max(0.0, 0.5 - surface_offset(mac, i, f.axis, phi))
+                                              : double(mac.weight[f.axis][i]);
             for (std::int32_t n : f.node) {
                 if (n < 0) continue;
                 const double dm = m_f * S.body_mass[std::size_t(n)] / f.mass;
+                if (!S.node_free[std::size_t(n)]) {
+                    S.carried[std::size_t(n)][f.axis] += dm * double(liquid_u[f.axis][i]);
+                    continue;
+                }
                 mass[std::size_t(n)][f.axis] += dm;
                 momentum[std::size_t(n)][f.axis] += dm * double(liquid_u[f.axis][i]);
             }
         }
         S.node_mass = mass;
         for (std::size_t n = 0; n < mass.size(); ++n) S.velocity[n] = momentum[n].cwiseQuotient(mass[n]);
+    }
+
+    /// The largest phi - 1/2 over the corners of the lower face of cell i along a, shifted by
+    /// `shift` cells along a (inactive nodes: phi = 0). The largest, not the mean: at a body's
+    /// edge the corner on the edge reads low for the edge across the axis, not for the surface
+    /// along it (the mean put the block's corner columns a third of a cell off: -1.3% of
+    /// Archimedes' force at dx = H / 10).
+    double face_inside(const MacGrid<T, dim>& mac, std::size_t i, int a, int shift, const std::vector<double>& phi) const {
+        double best = -0.5;
+        const IVec<dim> g = mac.coords(i) + IVec<dim>::Constant(SparseGrid<T, dim>::padding);
+        for (int c = 0; c < (1 << dim); ++c) {  // the corners: face_corner_nodes, shifted
+            if ((c >> a) & 1) continue;
+            IVec<dim> node = g;
+            for (int b = 0; b < dim; ++b) node[b] += (c >> b) & 1;
+            node[a] += shift;
+            const std::int64_t n = grid.node_index(node);
+            if (n >= 0) best = std::max(best, phi[std::size_t(n)] - 0.5);
+        }
+        return best;
+    }
+
+    /// For the face between a fluid cell and a body cell (the lower face of cell i along a): how
+    /// far the body's surface (the zero of phi - 1/2) lies from the face into the fluid cell, in
+    /// cells, in [-1, 1]; negative where it lies inside the body cell (the liquid then reaches
+    /// the face, and the body's surface beyond it is pushed by the pressure extended to it).
+    /// 0 where neither cell shows a surface (a body thinner than phi = 1/2 resolves).
+    double surface_offset(const MacGrid<T, dim>& mac, std::size_t i, int a, const std::vector<double>& phi) const {
+        const bool fluid_above = mac.label[i] == CellLabel::fluid;
+        const int into_fluid = fluid_above ? 1 : -1;
+        const double near = face_inside(mac, i, a, 0, phi);
+        if (near > 0) {
+            const double far = face_inside(mac, i, a, into_fluid, phi);
+            return far >= 0 ? 1 : near / (near - far);
+        }
+        const double beyond = face_inside(mac, i, a, -into_fluid, phi);  // the body cell's far face
+        return beyond > 0 ? near / (beyond - near) : 0;
+    }
+
+    /// Whether the lower face of cell i along a lies inside a body and holds liquid that the body
+    /// carries along its axis. With P2G masses, every such face (the liquid's momentum on it is
+    /// kept). With volume weights, only where a fluid cell lies right beyond its two cells (the
+    /// liquid at the body's surface moves with its normal velocity): liquid the kernel puts on the
+    /// face from beside the body slides along it, taking the liquid's extrapolated velocity (the
+    /// body carrying it would bear the weight of the liquid beside it).
+    bool carries(const MacGrid<T, dim>& mac, std::size_t i, int a, const std::vector<BodyCell>& cells) const {
+        if (mac.kind[a][i] != FaceKind::inside || !(mac.weight[a][i] > T(0))) return false;
+        const std::int32_t lo = mac.neighbour(i, a, 0);
+        if (lo < 0 || (cells[i] == BodyCell::none && cells[std::size_t(lo)] == BodyCell::none)) return false;
+        if (!volume_weights) return true;
+        const std::int32_t above = mac.neighbour(i, a, 1), below = mac.neighbour(std::size_t(lo), a, 0);
+        return (above >= 0 && mac.label[std::size_t(above)] == CellLabel::fluid) ||
+               (below >= 0 && mac.label[std::size_t(below)] == CellLabel::fluid);
     }
 
     /// Whether the lower face of cell i along a has a solid share, and that share A_s: faces of a
@@ -242,8 +331,7 @@ private:
         if (lo < 0) return false;
         const std::size_t j = std::size_t(lo);
         const CellLabel l_hi = mac.label[i], l_lo = mac.label[j];
-        if (mac.kind[a][i] == FaceKind::inside && mac.weight[a][i] > T(0) &&
-            (cells[i] != BodyCell::none || cells[j] != BodyCell::none)) {
+        if (carries(mac, i, a, cells)) {
             A = 1;
             return true;
         }
@@ -254,10 +342,20 @@ private:
             A = 1;
             return true;
         }
-        double sum = 0;
-        for (std::int64_t n : face_nodes(mac, i, a))
-            if (n >= 0) sum += phi[std::size_t(n)];
-        A = std::min(1.0, sum / SolidFaces<dim>::corners);
+        // Volume weights: the part of the face inside the body's surface, the zero of phi - 1/2
+        // (phi = 1/2 on a flat surface through a node), so that the body displaces its own
+        // volume; P2G masses: the corners' mean phi, smeared half a cell outward (the measured
+        // balance of that option rests on it).
+        std::array<double, SolidFaces<dim>::corners> inside;
+        std::size_t k = 0;
+        for (std::int64_t n : face_nodes(mac, i, a)) inside[k++] = (n >= 0 ? phi[std::size_t(n)] : 0.0) - 0.5;
+        if (volume_weights) {
+            A = face_positive_fraction<dim>(inside);
+        } else {
+            double sum = 0;
+            for (double v : inside) sum += v + 0.5;
+            A = std::min(1.0, sum / SolidFaces<dim>::corners);
+        }
         return A > 1e-6;
     }
 };

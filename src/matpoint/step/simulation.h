@@ -27,6 +27,9 @@ struct BodyInfo {
     /// (true) or sticks to it; unset: slip, or no-slip where the liquid is viscous enough that its
     /// boundary layer spans a cell (grid Reynolds number sqrt(|g| dx) dx / nu <= 1).
     std::optional<bool> slip;
+    /// Held in place (an MPM body only): its grid nodes stay at rest (grid_update/fixed_bodies.h),
+    /// and beside a projection liquid the liquid's force on it is measured (fluid_forces()).
+    bool fixed = false;
 };
 
 /// What advance_to() did.
@@ -119,7 +122,8 @@ public:
     // ---- set-up, then start() once ------------------------------------------------------------
     int add_material(const Material<T, dim>& m);
     /// slip: how a projection liquid flows along this MPM body (BodyInfo::slip).
-    int add_body(const std::string& name, int material, std::optional<bool> slip = std::nullopt);
+    /// fixed: held in place (BodyInfo::fixed).
+    int add_body(const std::string& name, int material, std::optional<bool> slip = std::nullopt, bool fixed = false);
     void add_collider(Collider<dim> c) { m_colliders.push_back(std::move(c)); }
     ParticleSet<T, dim>& particles() { return m_particles; }
     /// Ends the set-up: builds the solvers the bodies need (StepSequence), finalises the particles
@@ -191,6 +195,12 @@ public:
     /// The projection's solves in the last step, and the worst step since the last call (then reset).
     const ProjectionStats& last_projection() const;
     ProjectionStats take_projection_stats() { return m_projection ? m_projection->take_stats() : ProjectionStats{}; }
+    /// Per body, the force [N; N/m in 2D] a two-way coupled projection liquid put on it in the last
+    /// step: the pressure on its faces and the weight of the liquid its faces carry. Measured on
+    /// fixed bodies (zero on the others, and empty before the first coupled step).
+    const std::vector<Vec<double, dim>>& fluid_forces() const { return m_fluid_forces; }
+    /// Whether some body is fixed.
+    bool has_fixed_bodies() const;
     /// Fluid volume [m^dim] of the projection fluid's particles now (grid_update/mac_update.h).
     double fluid_volume() const { return m_projection ? m_projection->fluid_volume(m_particles) : 0.0; }
 
@@ -219,6 +229,7 @@ private:
     std::vector<Material<T, dim>> m_materials;
     std::vector<BodyInfo> m_bodies;
     std::vector<char> m_no_slip;  ///< per body, resolved in start()
+    std::vector<Vec<double, dim>> m_fluid_forces;  ///< per body, the last coupled step's
     std::vector<Collider<dim>> m_colliders;
     StepSequence m_sequence = StepSequence::mpm;
     std::unique_ptr<MpmSolver<T, dim>> m_mpm;

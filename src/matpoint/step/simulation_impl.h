@@ -29,9 +29,16 @@ int Simulation<T, dim>::add_material(const Material<T, dim>& m) {
 }
 
 template <class T, int dim>
-int Simulation<T, dim>::add_body(const std::string& name, int material, std::optional<bool> slip) {
-    m_bodies.push_back({name, material, slip});
+int Simulation<T, dim>::add_body(const std::string& name, int material, std::optional<bool> slip, bool fixed) {
+    m_bodies.push_back({name, material, slip, fixed});
     return int(m_bodies.size()) - 1;
+}
+
+template <class T, int dim>
+bool Simulation<T, dim>::has_fixed_bodies() const {
+    for (const BodyInfo& b : m_bodies)
+        if (b.fixed) return true;
+    return false;
 }
 
 template <class T, int dim>
@@ -92,7 +99,15 @@ void Simulation<T, dim>::build_solvers() {
         if (mixed)
             for (char f : projected) mpm.owned.push_back(!f);
         m_mpm = std::make_unique<MpmSolver<T, dim>>(m_plan, m_dx, std::move(mpm));
+        std::vector<char> fixed(m_bodies.size(), 0);
+        for (std::size_t b = 0; b < m_bodies.size(); ++b) fixed[b] = m_bodies[b].fixed;
+        m_mpm->set_fixed_bodies(std::move(fixed));
     }
+    for (const BodyInfo& b : m_bodies)
+        if (b.fixed && projected[std::size_t(b.material)])
+            throw SimulationError("body \"" + b.name + "\" is fixed, but its material \"" +
+                                  m_materials[std::size_t(b.material)].name +
+                                  "\" is a projection fluid: only MPM bodies can be held in place");
     if (m_sequence != StepSequence::mpm) {
         MaterialMask fluid;
         if (mixed) fluid.owned = projected;
@@ -143,7 +158,9 @@ ParticleCheck Simulation<T, dim>::step_mixed(T dt) {
     ParticleCheck fluid;
     if (m_sequence == StepSequence::coupled) {
         const MpmBodiesInFluid<T, dim> bodies{m_mpm->coupled_grid(), m_mpm->materials_owned(), m_materials,
-                                              m_plan.domain, m_colliders, double(m_time + dt), m_no_slip};
+                                              m_plan.domain, m_colliders, double(m_time + dt), m_no_slip,
+                                              m_mpm->fixed_holder(), &m_fluid_forces,
+                                              m_solver.coupled_face_mass == CoupledFaceMass::volume};
         fluid = m_projection->step(c, dt, bodies);
     } else {
         fluid = m_projection->step(c, dt, MpmBodiesAsWalls<T, dim>{m_mpm->grid(), m_mpm->materials_owned()});
