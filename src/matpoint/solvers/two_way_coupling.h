@@ -235,9 +235,10 @@ private:
     /// cell's centre) and the body would never reach the body, which then floats half a cell high.
     ///   - volume weights: the liquid between the fluid cell's centre and the body's surface, of
     ///     mass rho_f dx^d (1/2 - t)+, t the surface's distance from the face into the cell in
-    ///     cells (the zero of phi - 1/2 between the face and the opposite face, by their corners'
-    ///     means). That is the liquid the volume-weighted solve leaves out: a fixed block under
-    ///     water then feels Archimedes' force whether its faces lie on the cells' faces or not.
+    ///     cells (the zero of phi - 1/2 between the face and the opposite face, linear between
+    ///     their face_inside values). That is the liquid the volume-weighted solve leaves out: a
+    ///     fixed block under water then feels Archimedes' force whether its faces lie on the
+    ///     cells' faces or not.
     ///     Faces inside the body carry none (their liquid is counted in the cells beyond).
     ///   - P2G masses: the face's P2G mass m_f and momentum m_f u*_f, inside faces too, so that the
     ///     liquid's G2P from the face, m_f (J v)_f, takes back exactly what the nodes carry.
@@ -323,8 +324,8 @@ private:
     }
 
     /// Whether the lower face of cell i along a has a solid share, and that share A_s: faces of a
-    /// fluid cell not on a domain wall or collider (1 next to a body cell, else the corners' mean
-    /// phi), and faces inside a body that hold liquid (1: the body carries that liquid).
+    /// fluid cell not on a domain wall or collider (1 next to a body cell, else from the corners'
+    /// phi, below), and faces inside a body whose liquid it carries (1).
     bool coupled_face(const MacGrid<T, dim>& mac, std::size_t i, int a, const std::vector<BodyCell>& cells,
                       const std::vector<double>& phi, double& A) const {
         const std::int32_t lo = mac.neighbour(i, a, 0);
