@@ -1,6 +1,7 @@
 // Two-way coupling of projection liquids and MPM bodies (solvers/two_way_coupling.h,
 // grid_update/coupled_projection.h): Archimedes' principle on floating blocks, the energy budget,
-// liquid shut in by a body, thread-count determinism, and the one-way key; one floating block in 3D.
+// liquid shut in by a body, thread-count determinism, and the one-way key; one floating block in 3D;
+// a fixed block's force (Archimedes), a neutral block, momentum without gravity, a heavy disk's added mass.
 #include <catch2/catch.hpp>
 #include <tbb/global_control.h>
 
@@ -384,4 +385,40 @@ TEST_CASE("coupling: a fixed body fully under water feels the weight of the wate
         CHECK(std::abs(mean[0]) < 1e-3 * expected);
         CHECK(top == top0);  // held: the top row of particles has not moved
     }
+}
+
+TEST_CASE("coupling: a heavy disk released in still water starts at the potential-flow acceleration "
+          "g (rho_s - rho_f) / (rho_s + C_a rho_f), C_a = 1, within 10% (added mass)",
+          "[coupling][2d][long]") {
+    // A disk of radius 0.05 m and density 3000 (ratio 3) released from rest 0.4 m under the
+    // surface of a 1 x 0.9 m tank, dx = r / 5: a circular cylinder's added mass is the displaced
+    // liquid's (C_a = 1, Lamb 1932 art. 68), so a = -g (3 - 1) / (3 + 1) = -g / 2; measured as its
+    // mean velocity at 0.02 s over 0.02 s: 0.953 of it (0.89 with the smeared face shares; r / 2.5:
+    // 0.92, docs/verification §9). The light disk (ratio 0.1) reaches 0.82 over its first 0.01 s
+    // and 0.55 over 0.02 s: not yet within 10% (the README's open points).
+    const json scene = {
+        {"dim", 2},
+        {"domain", {{"min", {0, 0}}, {"max", {1.0, 1.0}}, {"boundary", "slip"}}},
+        {"dx", 0.01},
+        {"gravity", {0, -9.81}},
+        {"end_time", 0.02},
+        {"solver", {{"cfl", 0.5}, {"dt_max", 1e-3}}},
+        {"bodies",
+         {{{"name", "water"},
+           {"material", {{"model", "incompressible_fluid"}, {"density", 1000}}},
+           {"particles_per_cell", 4},
+           {"shape", {{"type", "box"}, {"min", {0, 0}}, {"max", {1.0, 0.9}}}}},
+          {{"name", "disk"},
+           {"material", {{"model", "neo_hookean"}, {"density", 3000}, {"youngs_modulus", 1e6}, {"poisson_ratio", 0.3}}},
+           {"particles_per_cell", 4},
+           {"shape", {{"type", "sphere"}, {"center", {0.5, 0.45}}, {"radius", 0.05}}}}}}};
+    AnyScene any = load_scene_json(scene, "added_mass.json");
+    Simulation<double, 2>& sim = sim_of(any);
+    sim.advance_to(0.02);
+    double mv = 0, m = 0;
+    for (std::size_t i = 0; i < sim.particles().size(); ++i)
+        if (sim.particles().body[i] == 1) mv += sim.particles().m[i] * sim.particles().v[i][1], m += sim.particles().m[i];
+    const double a = mv / m / 0.02, exact = -9.81 * (3.0 - 1) / (3.0 + 1);
+    std::cout << "heavy disk: starting acceleration " << a << " m/s^2, " << a / exact << " of potential flow's\n";
+    CHECK(a == Approx(exact).epsilon(0.1));
 }
