@@ -199,8 +199,6 @@ public:
     /// step: the pressure on its faces and the weight of the liquid its faces carry. Measured on
     /// fixed bodies (zero on the others, and empty before the first coupled step).
     const std::vector<Vec<double, dim>>& fluid_forces() const { return m_fluid_forces; }
-    /// Whether some body is fixed.
-    bool has_fixed_bodies() const;
     /// Fluid volume [m^dim] of the projection fluid's particles now (grid_update/mac_update.h).
     double fluid_volume() const { return m_projection ? m_projection->fluid_volume(m_particles) : 0.0; }
 

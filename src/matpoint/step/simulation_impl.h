@@ -35,13 +35,6 @@ int Simulation<T, dim>::add_body(const std::string& name, int material, std::opt
 }
 
 template <class T, int dim>
-bool Simulation<T, dim>::has_fixed_bodies() const {
-    for (const BodyInfo& b : m_bodies)
-        if (b.fixed) return true;
-    return false;
-}
-
-template <class T, int dim>
 void Simulation<T, dim>::require_started(const char* what) const {
     if (!started()) throw std::logic_error(std::string("Simulation::") + what + " before start()");
 }
