@@ -65,10 +65,12 @@ void compare_mac_transfers(Transfer transfer, std::mt19937& rng) {
         const auto [first, last] = fast.block_positions(b);
         if (first == last) continue;
         const MacWindow<dim> window(fast, b);
+        WindowFaces<double, dim> near;
+        near.load(window, fast.u);
         for (const std::uint32_t* k = first; k != last; ++k)
             for (const double shift : {0.0, 0.5 * fast.dx()}) {
                 const Vec<double, dim> x = xs[*k] + Vec<double, dim>::Constant(shift);
-                const Vec<double, dim> vw = window_velocity(fast, window, fast.u, x), vr = mac_velocity(fast, fast.u, x);
+                const Vec<double, dim> vw = window_velocity(fast, window, near, fast.u, x), vr = mac_velocity(fast, fast.u, x);
                 dw = std::max(dw, (vw - vr).cwiseAbs().maxCoeff());
                 w_max = std::max(w_max, vr.cwiseAbs().maxCoeff());
             }

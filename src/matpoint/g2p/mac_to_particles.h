@@ -5,7 +5,8 @@
 ///   FLIP: v_pa = r (v_pa + sum_f w_fp (u_f - u_f^old)) + (1 - r) v_PIC,a
 ///   APIC: c_a = D^-1 sum_f w_fp u_f (x_f - x_p) (B-splines), sum_f u_f grad w_fp (linear),
 ///         stored as row a of C [Jiang et al. 2015, sec. 6]
-/// The fast path gathers through each block's window in scalars (equal to the reference to round-off).
+/// The fast path gathers from a dense copy of each block's window in scalars (equal to the
+/// reference to round-off).
 #include <array>
 
 #include <tbb/parallel_for.h>
@@ -50,47 +51,48 @@ void gather_particle(const MacGrid<T, dim>& mac, const StepPlan<T, dim>& plan, P
     p.set_velocity_gradient(i, C);
 }
 
-/// The fast gather of particle i through its block's window for the B-splines (Kernel::mls), in
-/// scalars as p2g's scatter_window: c_ab = D^-1 / dx (sum_f w u_f o_b - frac_b sum_f w u_f).
-/// Falls back to gather_particle where the stencil leaves the window.
+/// The fast gather of particle i from its block's dense window copies of u and u_old (FLIP only)
+/// for the B-splines (Kernel::mls), in scalars as p2g's scatter_window:
+/// c_ab = D^-1 / dx (sum_f w u_f o_b - frac_b sum_f w u_f). Falls back to gather_particle where
+/// the stencil leaves the window.
 template <class Kernel, class T, int dim>
 void gather_window(const MacGrid<T, dim>& mac, const StepPlan<T, dim>& plan, ParticleSet<T, dim>& p, std::size_t i,
-                   const MacWindow<dim>& window) {
+                   const MacWindow<dim>& window, const WindowFaces<T, dim>& window_u, const WindowFaces<T, dim>& window_u_old) {
     constexpr int S = Kernel::support, Wd = MacWindow<dim>::width;
     const bool flip = plan.transfer == Transfer::flip;
     const T r = plan.flip_ratio;
     const T scale = T(Kernel::inertia_inverse) / mac.dx();
+    const MacStencils<Kernel, T, dim> s(mac, p.x[i]);
     Mat<T, dim> C;
     Vec<T, dim> v = p.v[i];
     for (int a = 0; a < dim; ++a) {
-        const Stencil<Kernel, T, dim> s(face_lattice_position(mac, p.x[i], a));
-        const int start = window_start(window, s.base, S);
+        const int start = s.window_start(window, a);
         if (start < 0)
             return gather_particle<Kernel>(mac, plan, p, i, [&](const Vec<T, dim>& q, auto&& f) { for_each_lattice_node<Kernel>(mac, q, f); });
-        const T* u = mac.u[a].data();
-        const T* u_old = mac.u_old[a].data();
+        const T* u = window_u.v[std::size_t(a)].data() + start;
+        const T* u_old = window_u_old.v[std::size_t(a)].data() + start;
         T sum = T(0), dv = T(0);
         std::array<T, dim> moment{};
+        const std::array<T, S>& w0 = s.weights(a, 0);
         auto row = [&](int first, T wr, int j, int k) {
             for (int c = 0; c < S; ++c) {
-                const std::int32_t f = window.cell[std::size_t(first + c)];
-                if (f < 0) continue;
-                const T w = s.w[0][std::size_t(c)] * wr, wu = w * u[f];
+                const T w = w0[std::size_t(c)] * wr, wu = w * u[first + c];
                 sum += wu;
                 moment[0] += wu * T(c);
                 if constexpr (dim >= 2) moment[1] += wu * T(j);
                 if constexpr (dim == 3) moment[2] += wu * T(k);
-                if (flip) dv += w * (u[f] - u_old[f]);
+                if (flip) dv += w * (u[first + c] - u_old[first + c]);
             }
         };
+        const std::array<T, S>& w1 = s.weights(a, 1);
         if constexpr (dim == 2) {
-            for (int j = 0; j < S; ++j) row(start + j * Wd, s.w[1][std::size_t(j)], j, 0);
+            for (int j = 0; j < S; ++j) row(j * Wd, w1[std::size_t(j)], j, 0);
         } else {
+            const std::array<T, S>& w2 = s.weights(a, 2);
             for (int k = 0; k < S; ++k)
-                for (int j = 0; j < S; ++j)
-                    row(start + (j + k * Wd) * Wd, s.w[1][std::size_t(j)] * s.w[2][std::size_t(k)], j, k);
+                for (int j = 0; j < S; ++j) row((j + k * Wd) * Wd, w1[std::size_t(j)] * w2[std::size_t(k)], j, k);
         }
-        for (int b = 0; b < dim; ++b) C(a, b) = scale * (moment[std::size_t(b)] - s.frac[b] * sum);
+        for (int b = 0; b < dim; ++b) C(a, b) = scale * (moment[std::size_t(b)] - s.fraction(a, b) * sum);
         v[a] = flip ? r * (v[a] + dv) + (T(1) - r) * sum : sum;
     }
     p.v[i] = v;
@@ -106,10 +108,15 @@ void mac_to_particles(const MacGrid<T, dim>& mac, const std::uint32_t* ids, cons
                       ParticleSet<T, dim>& p) {
     for_each_position_block(mac, [&](std::size_t, const MacWindow<dim>& window, const std::uint32_t* first,
                                      const std::uint32_t* last) {
+        WindowFaces<T, dim> u, u_old;
+        if constexpr (Kernel::mls) {
+            u.load(window, mac.u);
+            if (plan.transfer == Transfer::flip) u_old.load(window, mac.u_old);
+        }
         for (const std::uint32_t* k = first; k != last; ++k) {
             const std::size_t i = ids ? ids[*k] : *k;
             if constexpr (Kernel::mls)
-                mac2p_detail::gather_window<Kernel>(mac, plan, p, i, window);
+                mac2p_detail::gather_window<Kernel>(mac, plan, p, i, window, u, u_old);
             else
                 mac2p_detail::gather_particle<Kernel>(mac, plan, p, i, [&](const Vec<T, dim>& q, auto&& f) {
                     for_each_window_node<Kernel>(mac, window, q, f);

@@ -118,6 +118,79 @@ int window_start(const MacWindow<dim>& window, const IVec<dim>& base, int suppor
     return dim == 2 ? rel[0] + W * rel[1] : rel[0] + W * (rel[1] + W * rel[dim - 1]);
 }
 
+/// The per-axis weights of a point in the MAC grid's two lattices along each axis b: the cell
+/// centres (lattice 0, as cell_lattice_position) and the b-faces (lattice 1, half a cell further,
+/// as face_lattice_position). Velocity component a's stencil takes lattice 1 along a and lattice 0
+/// along the other axes, so the dim components of a particle cost 2 dim one-axis evaluations, not
+/// dim^2; the cell centres' stencil is lattice 0 on every axis.
+template <class Kernel, class T, int dim>
+struct MacStencils {
+    static constexpr int S = Kernel::support;
+    std::array<std::array<int, dim>, 2> base;
+    std::array<std::array<std::array<T, S>, dim>, 2> w;
+    std::array<std::array<T, dim>, 2> frac;  ///< x - x_base in cells
+
+    MacStencils(const MacGrid<T, dim>& mac, const Vec<T, dim>& x) {
+        for (int b = 0; b < dim; ++b) {
+            const T qc = (x[b] - mac.domain_min()[b]) / mac.dx() - T(0.5);
+            for (int l = 0; l < 2; ++l) {
+                const T q = l ? qc + T(0.5) : qc;
+                std::array<T, S> dw;
+                base[l][b] = Kernel::weights(q, w[l][b], dw);
+                frac[l][b] = q - T(base[l][b]);
+            }
+        }
+    }
+    /// The lattice of component a (a = dim: the cell centres) along axis b.
+    static int lattice(int a, int b) { return a == b ? 1 : 0; }
+    /// Component a's one-axis weights along b, and the fraction.
+    const std::array<T, S>& weights(int a, int b) const { return w[std::size_t(lattice(a, b))][std::size_t(b)]; }
+    T fraction(int a, int b) const { return frac[std::size_t(lattice(a, b))][std::size_t(b)]; }
+    /// Window index of component a's first stencil node (see window_start), -1 outside the window.
+    int window_start(const MacWindow<dim>& window, int a) const {
+        constexpr int W = MacWindow<dim>::width;
+        int start = 0;
+        for (int b = dim - 1; b >= 0; --b) {
+            const int rel = base[std::size_t(lattice(a, b))][std::size_t(b)] - window.origin[b];
+            if (rel < 0 || rel > W - S) return -1;
+            start = start * W + rel;
+        }
+        return start;
+    }
+};
+
+/// A dense copy of a face field (one value per component and window cell, 0 where the cell is not
+/// active) over one block's window: the transfers of the block's particles read it, or add into
+/// it, by arithmetic on the window index, with no index load and no branch per node.
+template <class T, int dim>
+struct WindowFaces {
+    static constexpr int cells = dim == 2 ? 64 : 512;
+    std::array<std::array<T, cells>, dim> v;
+
+    void zero() {
+        for (auto& c : v) c.fill(T(0));
+    }
+    /// v = the field's values at the window's cells (0 where not active).
+    template <class Faces>
+    void load(const MacWindow<dim>& window, const Faces& u) {
+        for (int a = 0; a < dim; ++a)
+            for (int k = 0; k < cells; ++k) {
+                const std::int32_t c = window.cell[std::size_t(k)];
+                v[std::size_t(a)][std::size_t(k)] = c >= 0 ? u[a][std::size_t(c)] : T(0);
+            }
+    }
+    /// Adds v into the field at the window's active cells (what fell on inactive ones is dropped,
+    /// as the look-up drops it).
+    template <class Faces>
+    void add_to(const MacWindow<dim>& window, Faces& u) const {
+        for (int a = 0; a < dim; ++a)
+            for (int k = 0; k < cells; ++k) {
+                const std::int32_t c = window.cell[std::size_t(k)];
+                if (c >= 0) u[a][std::size_t(c)] += v[std::size_t(a)][std::size_t(k)];
+            }
+    }
+};
+
 /// for_each_lattice_node through a block's window: the same nodes in the same order, found by
 /// arithmetic (falls back to the look-up where the stencil leaves the window).
 template <class Kernel, class T, int dim, class F>

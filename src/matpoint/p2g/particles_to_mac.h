@@ -7,7 +7,8 @@
 /// sec. 6]:
 ///   m_f = sum_p w_fp m_p,   (m u)_f = sum_p w_fp m_p (v_pa + c_a . (x_f - x_p))
 /// The scatter runs block colour by block colour (MacGrid::colour): race-free without atomics,
-/// and bitwise identical for any thread count. particles_to_mac_reference is the plain serial
+/// and bitwise identical for any thread count; each block's particles sum into a dense copy of
+/// its window first, which is then added to the grid. particles_to_mac_reference is the plain serial
 /// loop over the particles in storage order that the coloured one is tested against.
 #include <array>
 #include <cstdint>
@@ -41,47 +42,50 @@ void scatter_particle(const ParticleSet<T, dim>& p, std::size_t i, bool apic, Ma
     }
 }
 
-/// The fast scatter of particle i through its block's window, in scalars (an Eigen affine term
-/// per node went through the stack and stalled on store forwarding: half of this loop's time,
-/// measured): per component the node value is v_a + dx c_a . (o - frac) = v0 + sum_b dx c_ab o_b.
+/// The fast scatter of particle i into its block's dense window sums (mass, momentum: WindowFaces),
+/// in scalars (an Eigen affine term per node went through the stack and stalled on store
+/// forwarding: half of this loop's time, measured): per component the node value is
+/// v_a + dx c_a . (o - frac) = v0 + sum_b dx c_ab o_b. A stencil that leaves the window goes
+/// through the look-up straight into the grid.
 template <class Kernel, class T, int dim>
 void scatter_window(const ParticleSet<T, dim>& p, std::size_t i, bool apic, MacGrid<T, dim>& mac,
-                    const MacWindow<dim>& window) {
+                    const MacWindow<dim>& window, WindowFaces<T, dim>& mass, WindowFaces<T, dim>& momentum) {
     constexpr int S = Kernel::support, Wd = MacWindow<dim>::width;
     const T mp = p.m[i], dx = mac.dx();
+    const MacStencils<Kernel, T, dim> s(mac, p.x[i]);
     for (int a = 0; a < dim; ++a) {
-        const Vec<T, dim> q = face_lattice_position(mac, p.x[i], a);
-        const Stencil<Kernel, T, dim> s(q);
-        const int start = window_start(window, s.base, S);
+        const int start = s.window_start(window, a);
         if (start < 0) {  // outside the window: the look-up
             const Vec<T, dim> c = apic ? Vec<T, dim>(p.C[i].row(a).transpose()) : Vec<T, dim>::Zero();
             const T va = p.v[i][a];
-            for_each_lattice_node<Kernel>(mac, q, [&](std::size_t f, T w, const Vec<T, dim>& offset, const IVec<dim>&, const auto&) {
-                mac.weight[a][f] += w * mp;
-                mac.u[a][f] += w * mp * (apic ? va + dx * c.dot(offset) : va);
-            });
+            for_each_lattice_node<Kernel>(mac, face_lattice_position(mac, p.x[i], a),
+                                          [&](std::size_t f, T w, const Vec<T, dim>& offset, const IVec<dim>&, const auto&) {
+                                              mac.weight[a][f] += w * mp;
+                                              mac.u[a][f] += w * mp * (apic ? va + dx * c.dot(offset) : va);
+                                          });
             continue;
         }
         std::array<T, dim> slope{};  // dx c_ab per axis b
         T v0 = p.v[i][a];
         if (apic)
-            for (int b = 0; b < dim; ++b) slope[std::size_t(b)] = dx * p.C[i](a, b), v0 -= slope[std::size_t(b)] * s.frac[b];
-        T* weight = mac.weight[a].data();
-        T* momentum = mac.u[a].data();
+            for (int b = 0; b < dim; ++b) slope[std::size_t(b)] = dx * p.C[i](a, b), v0 -= slope[std::size_t(b)] * s.fraction(a, b);
+        T* m = mass.v[std::size_t(a)].data() + start;
+        T* mu = momentum.v[std::size_t(a)].data() + start;
+        const std::array<T, S>& w0 = s.weights(a, 0);
         auto row = [&](int first, T wr, T value) {
             for (int c = 0; c < S; ++c) {
-                const std::int32_t f = window.cell[std::size_t(first + c)];
-                const T wm = s.w[0][std::size_t(c)] * wr * mp;
-                if (f >= 0) weight[f] += wm, momentum[f] += wm * (value + slope[0] * T(c));
+                const T wm = w0[std::size_t(c)] * wr * mp;
+                m[first + c] += wm, mu[first + c] += wm * (value + slope[0] * T(c));
             }
         };
+        const std::array<T, S>& w1 = s.weights(a, 1);
         if constexpr (dim == 2) {
-            for (int j = 0; j < S; ++j) row(start + j * Wd, s.w[1][std::size_t(j)], v0 + slope[1] * T(j));
+            for (int j = 0; j < S; ++j) row(j * Wd, w1[std::size_t(j)], v0 + slope[1] * T(j));
         } else {
+            const std::array<T, S>& w2 = s.weights(a, 2);
             for (int k = 0; k < S; ++k)
                 for (int j = 0; j < S; ++j)
-                    row(start + (j + k * Wd) * Wd, s.w[1][std::size_t(j)] * s.w[2][std::size_t(k)],
-                        v0 + slope[1] * T(j) + slope[2] * T(k));
+                    row((j + k * Wd) * Wd, w1[std::size_t(j)] * w2[std::size_t(k)], v0 + slope[1] * T(j) + slope[2] * T(k));
         }
     }
 }
@@ -107,8 +111,12 @@ void particles_to_mac(const ParticleSet<T, dim>& p, const std::uint32_t* ids, co
     const bool apic = plan.transfer == Transfer::apic;
     for_each_position_block_coloured(mac, [&](std::size_t, const MacWindow<dim>& window, const std::uint32_t* first,
                                               const std::uint32_t* last) {
+        WindowFaces<T, dim> mass, momentum;
+        mass.zero(), momentum.zero();
         for (const std::uint32_t* k = first; k != last; ++k)
-            p2mac_detail::scatter_window<Kernel>(p, ids ? ids[*k] : *k, apic, mac, window);
+            p2mac_detail::scatter_window<Kernel>(p, ids ? ids[*k] : *k, apic, mac, window, mass, momentum);
+        mass.add_to(window, mac.weight);
+        momentum.add_to(window, mac.u);
     });
     p2mac_detail::momentum_to_velocity(mac);
 }

@@ -35,31 +35,27 @@ Vec<T, dim> mac_velocity(const MacGrid<T, dim>& mac, const Faces& u, const Vec<T
     return v;
 }
 
-/// mac_velocity for a point of one of mac's blocks through the block's window, in scalars (falls
-/// back to the look-up where the stencil leaves the window).
+/// mac_velocity for a point of one of mac's blocks from the block's dense window copy of u
+/// (`near`, WindowFaces), in scalars (falls back to the look-up in u where the stencil leaves the
+/// window).
 template <class T, int dim, class Faces>
-Vec<T, dim> window_velocity(const MacGrid<T, dim>& mac, const MacWindow<dim>& window, const Faces& u, const Vec<T, dim>& x) {
+Vec<T, dim> window_velocity(const MacGrid<T, dim>& mac, const MacWindow<dim>& window, const WindowFaces<T, dim>& near,
+                            const Faces& u, const Vec<T, dim>& x) {
     constexpr int Wd = MacWindow<dim>::width;
+    const MacStencils<LinearKernel, T, dim> s(mac, x);
     Vec<T, dim> v;
     for (int a = 0; a < dim; ++a) {
-        const Vec<T, dim> q = face_lattice_position(mac, x, a);
-        IVec<dim> base;
-        Vec<T, dim> f;
-        for (int b = 0; b < dim; ++b) {
-            const T fl = std::floor(q[b]);
-            base[b] = int(fl), f[b] = q[b] - fl;
-        }
-        const int k0 = window_start(window, base, 2);
+        const int k0 = s.window_start(window, a);
         if (k0 < 0) return mac_velocity(mac, u, x);
-        const auto& ua = u[a];
-        auto at = [&](int k) {
-            const std::int32_t c = window.cell[std::size_t(k)];
-            return c >= 0 ? ua[std::size_t(c)] : T(0);
-        };
-        auto row = [&](int k) { return (T(1) - f[0]) * at(k) + f[0] * at(k + 1); };
-        T s = (T(1) - f[1]) * row(k0) + f[1] * row(k0 + Wd);
-        if constexpr (dim == 3) s = (T(1) - f[2]) * s + f[2] * ((T(1) - f[1]) * row(k0 + Wd * Wd) + f[1] * row(k0 + Wd * Wd + Wd));
-        v[a] = s;
+        const T* ua = near.v[std::size_t(a)].data() + k0;
+        const T f0 = s.fraction(a, 0), f1 = s.fraction(a, 1);
+        auto row = [&](int k) { return (T(1) - f0) * ua[k] + f0 * ua[k + 1]; };
+        T sum = (T(1) - f1) * row(0) + f1 * row(Wd);
+        if constexpr (dim == 3) {
+            const T f2 = s.fraction(a, 2);
+            sum = (T(1) - f2) * sum + f2 * ((T(1) - f1) * row(Wd * Wd) + f1 * row(Wd * Wd + Wd));
+        }
+        v[a] = sum;
     }
     return v;
 }
@@ -84,7 +80,9 @@ ParticleCheck advect_particles(ParticleSet<T, dim>& p, const std::vector<Materia
     std::vector<ChunkCheck<T, dim>> checks(mac.block_count());
     for_each_position_block(mac, [&](std::size_t b, const MacWindow<dim>& window, const std::uint32_t* first,
                                      const std::uint32_t* last) {
-        auto vel = [&](const Vec<T, dim>& x) { return window_velocity(mac, window, u, clamp(x)); };
+        WindowFaces<T, dim> near;
+        near.load(window, u);
+        auto vel = [&](const Vec<T, dim>& x) { return window_velocity(mac, window, near, u, clamp(x)); };
         ChunkCheck<T, dim>& check = checks[b];
         RunSums<T, dim> sums;
         for (const std::uint32_t* k = first; k != last; ++k) {
