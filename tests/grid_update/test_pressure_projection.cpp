@@ -149,3 +149,23 @@ TEST_CASE("CG with MIC(0) and with multigrid matches a dense LDL^T solve on irre
         check(std::integral_constant<int, 3>{}, kind);
     }
 }
+
+TEST_CASE("the free surface's distance from a cell's density: the closed-form inverse of the quadratic B-spline's "
+          "cumulative integral F(s) = f, on all three of F's pieces",
+          "[grid_update][projection][2d]") {
+    // F (QuadraticKernel::cdf) is itself checked against its definition in test_bspline.cpp.
+    double worst = 0, previous = -2;
+    for (int k = 0; k <= 6000; ++k) {
+        const double f = k / 6000.0, s = inverse_quadratic_bspline_cdf(f);
+        worst = std::max(worst, std::abs(QuadraticKernel::cdf(s) - f));
+        CHECK(s > previous);  // strictly increasing, as F is on [-1.5, 1.5]
+        previous = s;
+    }
+    CHECK(worst < 1e-14);
+    CHECK(inverse_quadratic_bspline_cdf(0.0) == -1.5);
+    CHECK(inverse_quadratic_bspline_cdf(0.5) == Approx(0.0).margin(1e-15));
+    CHECK(inverse_quadratic_bspline_cdf(5.0 / 6.0) == Approx(0.5).margin(1e-15));  // the pieces meet at s = +-1/2
+    CHECK(inverse_quadratic_bspline_cdf(1.0 / 6.0) == Approx(-0.5).margin(1e-15));
+    CHECK(inverse_quadratic_bspline_cdf(1.0) == 1.5);
+    CHECK(inverse_quadratic_bspline_cdf(1.3) == 1.5);
+}

@@ -161,11 +161,12 @@ struct MacStencils {
 
 /// A dense copy of a face field (one value per component and window cell, 0 where the cell is not
 /// active) over one block's window: the transfers of the block's particles read it, or add into
-/// it, by arithmetic on the window index, with no index load and no branch per node.
-template <class T, int dim>
+/// it, by arithmetic on the window index, with no index load and no branch per node. fields: the
+/// components (1 for a cell field such as the densities, held as a one-element array).
+template <class T, int dim, int fields = dim>
 struct WindowFaces {
     static constexpr int cells = dim == 2 ? 64 : 512;
-    std::array<std::array<T, cells>, dim> v;
+    std::array<std::array<T, cells>, fields> v;
 
     void zero() {
         for (auto& c : v) c.fill(T(0));
@@ -173,7 +174,7 @@ struct WindowFaces {
     /// v = the field's values at the window's cells (0 where not active).
     template <class Faces>
     void load(const MacWindow<dim>& window, const Faces& u) {
-        for (int a = 0; a < dim; ++a)
+        for (int a = 0; a < fields; ++a)
             for (int k = 0; k < cells; ++k) {
                 const std::int32_t c = window.cell[std::size_t(k)];
                 v[std::size_t(a)][std::size_t(k)] = c >= 0 ? u[a][std::size_t(c)] : T(0);
@@ -183,7 +184,7 @@ struct WindowFaces {
     /// as the look-up drops it).
     template <class Faces>
     void add_to(const MacWindow<dim>& window, Faces& u) const {
-        for (int a = 0; a < dim; ++a)
+        for (int a = 0; a < fields; ++a)
             for (int k = 0; k < cells; ++k) {
                 const std::int32_t c = window.cell[std::size_t(k)];
                 if (c >= 0) u[a][std::size_t(c)] += v[std::size_t(a)][std::size_t(k)];

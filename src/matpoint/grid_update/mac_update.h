@@ -5,11 +5,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <functional>
 #include <vector>
 
 #include <tbb/parallel_for.h>
-#include <tbb/parallel_reduce.h>
 
 #include "matpoint/core/parallel.h"
 #include "matpoint/colliders/collider.h"
@@ -76,36 +74,41 @@ void apply_mac_gravity(MacGrid<T, dim>& mac, const Vec<T, dim>& g, T dt) {
 /// known: one std::vector<std::uint8_t> per component (std::array of dim), updated in place.
 template <class T, int dim, class Known>
 void extrapolate_velocities(MacGrid<T, dim>& mac, Known& known, int layers) {
-    std::vector<T> value(mac.size());
-    std::vector<std::uint8_t> newly(mac.size());
-    const tbb::blocked_range<std::size_t> cells(0, mac.size(), 8192);
+    std::vector<std::uint32_t> todo;  // the faces still unknown, in cell order
+    std::vector<T> value;
+    std::vector<std::uint8_t> newly;
     for (int a = 0; a < dim; ++a) {
         auto& u = mac.u[a];
         auto& k = known[a];
-        for (int layer = 0; layer < layers; ++layer) {
+        todo.clear();
+        for (std::size_t i = 0; i < mac.size(); ++i)
+            if (!k[i]) todo.push_back(std::uint32_t(i));
+        for (int layer = 0; layer < layers && !todo.empty(); ++layer) {
             // Pass 1 reads u and k only; pass 2 writes the new ring: the same for any thread count.
-            auto ring = [&](const tbb::blocked_range<std::size_t>& r, std::size_t count) {
-                for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                    newly[i] = 0;
-                    if (k[i]) continue;
+            value.resize(todo.size()), newly.resize(todo.size());
+            parallel_ranges(todo.size(), 2048, [&](const tbb::blocked_range<std::size_t>& r) {
+                for (std::size_t e = r.begin(); e != r.end(); ++e) {
+                    const std::size_t i = todo[e];
                     T sum = T(0);
                     int n = 0;
                     for (int b = 0; b < dim; ++b)
-                        for (int s = 0; s < 2; ++s) {
-                            const std::int32_t j = mac.neighbour(i, b, s);
+                        for (int side = 0; side < 2; ++side) {
+                            const std::int32_t j = mac.neighbour(i, b, side);
                             if (j >= 0 && k[std::size_t(j)]) sum += u[std::size_t(j)], ++n;
                         }
-                    if (n > 0) value[i] = sum / T(n), newly[i] = 1, ++count;
+                    newly[e] = n > 0;
+                    if (n > 0) value[e] = sum / T(n);
                 }
-                return count;
-            };
-            const std::size_t any = mac.size() <= cells.grainsize() ? ring(cells, 0)
-                                                                    : tbb::parallel_reduce(cells, std::size_t(0), ring, std::plus<>());
-            if (any == 0) break;
-            parallel_ranges(mac.size(), cells.grainsize(), [&](const tbb::blocked_range<std::size_t>& r) {
-                for (std::size_t i = r.begin(); i != r.end(); ++i)
-                    if (newly[i]) u[i] = value[i], k[i] = 1;
             });
+            std::size_t kept = 0;
+            for (std::size_t e = 0; e < todo.size(); ++e) {
+                if (newly[e])
+                    u[todo[e]] = value[e], k[todo[e]] = 1;
+                else
+                    todo[kept++] = todo[e];
+            }
+            if (kept == todo.size()) break;
+            todo.resize(kept);
         }
     }
 }
@@ -157,49 +160,56 @@ std::vector<T> cell_densities(const MacGrid<T, dim>& mac, const ParticleSet<T, d
 }
 
 /// The same for the particles whose positions mac was rebuilt from (ids as for particles_to_mac),
-/// scattered block colour by block colour in parallel (bitwise the same for any thread count).
+/// scattered block colour by block colour in parallel (bitwise the same for any thread count),
+/// each block's particles into a dense copy of its window first (p2g/particles_to_mac.h).
 template <class T, int dim>
 std::vector<T> cell_densities(const MacGrid<T, dim>& mac, const ParticleSet<T, dim>& p, const std::uint32_t* ids) {
-    std::vector<T> rho(mac.size(), T(0));
+    constexpr int S = QuadraticKernel::support, W = MacWindow<dim>::width;
+    std::array<std::vector<T>, 1> rho{std::vector<T>(mac.size(), T(0))};
     for_each_position_block_coloured(mac, [&](std::size_t, const MacWindow<dim>& window, const std::uint32_t* first,
                                               const std::uint32_t* last) {
+        WindowFaces<T, dim, 1> mass;
+        mass.zero();
         for (const std::uint32_t* k = first; k != last; ++k) {
             const std::size_t i = ids ? ids[*k] : *k;
-            for_each_window_node<QuadraticKernel>(mac, window, cell_lattice_position(mac, p.x[i]),
-                                                  [&](std::size_t c, T w, const Vec<T, dim>&, const IVec<dim>&, const auto&) {
-                                                      rho[c] += w * p.m[i];
-                                                  });
+            const MacStencils<QuadraticKernel, T, dim> s(mac, p.x[i]);
+            const int start = s.window_start(window, dim);  // the cell centres' lattice
+            if (start < 0) {
+                for_each_lattice_node<QuadraticKernel>(mac, cell_lattice_position(mac, p.x[i]),
+                                                       [&](std::size_t c, T w, const Vec<T, dim>&, const IVec<dim>&, const auto&) {
+                                                           rho[0][c] += w * p.m[i];
+                                                       });
+                continue;
+            }
+            T* m = mass.v[0].data() + start;
+            const auto &w0 = s.weights(dim, 0), &w1 = s.weights(dim, 1), &w2 = s.weights(dim, dim - 1);
+            for (int kz = 0; kz < (dim == 3 ? S : 1); ++kz)
+                for (int j = 0; j < S; ++j) {
+                    const T wr = w1[std::size_t(j)] * (dim == 3 ? w2[std::size_t(kz)] : T(1)) * p.m[i];
+                    for (int c = 0; c < S; ++c) m[(j + kz * W) * W + c] += w0[std::size_t(c)] * wr;
+                }
         }
+        mass.add_to(window, rho);
     });
-    divide_by_cell_volume_inside(mac, rho);
-    return rho;
+    divide_by_cell_volume_inside(mac, rho[0]);
+    return std::move(rho[0]);
 }
 
 /// s with F(s) = f for f in [0, 1], F the quadratic B-spline's cumulative integral (the density a
 /// cell centre sees, as a fraction of rest, when liquid fills everything below a flat surface at
-/// signed distance s [cells] from it): 6 bisection steps on [-1.5, 1.5] (F is monotone there), then
-/// Newton with F' = N (the quadratic B-spline) kept inside the bracket: 1e-12 cells in 3-4 steps
-/// (40 bisection steps before: a tenth of the projection step, measured).
+/// signed distance s [cells] from it), in closed form: F is (1.5 + s)^3 / 6 on [-1.5, -0.5]
+/// (f <= 1/6), 1 - (1.5 - s)^3 / 6 on [0.5, 1.5] (f >= 5/6), and 1/2 + 3 s / 4 - s^3 / 3 between,
+/// a cubic with three real roots whose middle one is s = sqrt(3) cos(acos(c) / 3 - 2 pi / 3),
+/// c = -4 (f - 1/2) / sqrt(3) (the trigonometric solution). |F(s) - f| < 1e-15 (bisection and
+/// Newton before: 4% of the 2D projection step, measured).
 inline double inverse_quadratic_bspline_cdf(double f) {
     if (f <= 0) return -1.5;
     if (f >= 1) return 1.5;
-    double lo = -1.5, hi = 1.5;
-    for (int it = 0; it < 6; ++it) {
-        const double mid = 0.5 * (lo + hi);
-        (QuadraticKernel::cdf(mid) < f ? lo : hi) = mid;
-    }
-    double s = 0.5 * (lo + hi);
-    for (int it = 0; it < 6; ++it) {
-        const double a = std::abs(s);
-        const double N = a < 0.5 ? 0.75 - a * a : 0.5 * (1.5 - a) * (1.5 - a);
-        if (!(N > 1e-14)) break;
-        const double next = s - (QuadraticKernel::cdf(s) - f) / N;
-        if (!(next > lo && next < hi)) break;
-        const bool done = std::abs(next - s) < 1e-13;
-        s = next;
-        if (done) break;
-    }
-    return s;
+    if (f <= 1.0 / 6.0) return std::cbrt(6.0 * f) - 1.5;
+    if (f >= 5.0 / 6.0) return 1.5 - std::cbrt(6.0 * (1.0 - f));
+    const double sqrt3 = std::sqrt(3.0), pi = 3.14159265358979323846;
+    const double c = std::clamp(-4.0 * (f - 0.5) / sqrt3, -1.0, 1.0);
+    return sqrt3 * std::cos(std::acos(c) / 3.0 - 2.0 * pi / 3.0);
 }
 
 /// Distance [cells] from each fluid cell's centre to the free surface, from its density (made with
@@ -208,10 +218,10 @@ inline double inverse_quadratic_bspline_cdf(double f) {
 template <class T, int dim>
 std::vector<T> surface_distances(const MacGrid<T, dim>& mac, const std::vector<T>& rho, T rho0) {
     std::vector<T> s(mac.size(), T(0));
-    for (std::size_t i = 0; i < mac.size(); ++i) {
-        if (mac.label[i] != CellLabel::fluid) continue;
-        s[i] = T(inverse_quadratic_bspline_cdf(std::clamp(double(rho[i] / rho0), 0.0, 1.0)));
-    }
+    parallel_ranges(mac.size(), 2048, [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i)
+            if (mac.label[i] == CellLabel::fluid) s[i] = T(inverse_quadratic_bspline_cdf(std::clamp(double(rho[i] / rho0), 0.0, 1.0)));
+    });
     return s;
 }
 

@@ -95,10 +95,20 @@ public:
     }
 
 private:
+    /// One colour's rows in sweep order, contiguous: row k, 1 / A_kk (0 where A_kk <= 0: x_k stays
+    /// 0), and the 2 dim links (j, w_kj); a missing link points at k itself with weight 0, so the
+    /// sweep has no branch (0 x_k adds nothing).
+    struct Rows {
+        std::vector<std::uint32_t> row;
+        std::vector<double> inverse_diag;
+        std::vector<std::uint32_t> link;
+        std::vector<double> weight;
+    };
+
     struct Level {
         PoissonSystem A;                    ///< weight always filled
         std::vector<std::int32_t> parent;   ///< coarse unknown of each unknown (all but the coarsest)
-        std::vector<std::uint32_t> red, black;
+        Rows red, black;  ///< the rows of each colour, laid out for relax
         /// The children (on the level above) of each unknown: children[child_start[I] ..
         /// child_start[I + 1]) (for level 1 the Morton order of level 0, then the identity).
         std::vector<std::uint32_t> children, child_start;
@@ -187,8 +197,29 @@ private:
 
     template <int dim>
     static void set_colours(Level& level, const std::vector<IVec<dim>>& c) {
-        level.red.clear(), level.black.clear();
-        for (std::size_t k = 0; k < c.size(); ++k) (c[k].sum() % 2 == 0 ? level.red : level.black).push_back(std::uint32_t(k));
+        std::vector<std::uint32_t> red, black;
+        for (std::size_t k = 0; k < c.size(); ++k) (c[k].sum() % 2 == 0 ? red : black).push_back(std::uint32_t(k));
+        level.red = rows_of(level.A, red);
+        level.black = rows_of(level.A, black);
+    }
+
+    static Rows rows_of(const PoissonSystem& A, const std::vector<std::uint32_t>& rows) {
+        const auto W = std::size_t(A.width);
+        Rows R;
+        R.row = rows;
+        R.inverse_diag.resize(rows.size());
+        R.link.resize(rows.size() * W);
+        R.weight.resize(rows.size() * W);
+        for (std::size_t e = 0; e < rows.size(); ++e) {
+            const std::size_t k = rows[e];
+            R.inverse_diag[e] = A.diag[k] > 0 ? 1.0 / A.diag[k] : 0.0;
+            for (std::size_t m = 0; m < W; ++m) {
+                const std::int32_t j = A.neighbours[k * W + m];
+                R.link[e * W + m] = j >= 0 ? std::uint32_t(j) : std::uint32_t(k);
+                R.weight[e * W + m] = j >= 0 ? A.weight[k * W + m] : 0.0;
+            }
+        }
+        return R;
     }
 
     void factor_coarsest() {
@@ -206,19 +237,18 @@ private:
     }
 
     /// Red-black Gauss-Seidel on the rows of one colour: x_k = (b_k + sum_j w_kj x_j) / A_kk.
-    static void relax(const PoissonSystem& A, const std::vector<std::uint32_t>& rows, const std::vector<double>& b,
-                      std::vector<double>& x) {
-        const auto W = std::size_t(A.width);
-        parallel_ranges(rows.size(), 4096, [&](const tbb::blocked_range<std::size_t>& r) {
+    static void relax(const Rows& R, int width, const std::vector<double>& b, std::vector<double>& x) {
+        if (width == 4) return relax<4>(R, b, x);
+        relax<6>(R, b, x);
+    }
+    template <int W>
+    static void relax(const Rows& R, const std::vector<double>& b, std::vector<double>& x) {
+        parallel_ranges(R.row.size(), 4096, [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t e = r.begin(); e != r.end(); ++e) {
-                const std::size_t k = rows[e];
-                if (!(A.diag[k] > 0)) continue;
+                const std::size_t k = R.row[e];
                 double s = b[k];
-                for (std::size_t m = 0; m < W; ++m) {
-                    const std::int32_t j = A.neighbours[k * W + m];
-                    if (j >= 0) s += A.weight[k * W + m] * x[std::size_t(j)];
-                }
-                x[k] = s / A.diag[k];
+                for (std::size_t m = 0; m < std::size_t(W); ++m) s += R.weight[e * W + m] * x[R.link[e * W + m]];
+                x[k] = s * R.inverse_diag[e];
             }
         });
     }
@@ -233,7 +263,7 @@ private:
             return;
         }
         std::fill(x.begin(), x.end(), 0.0);
-        for (int s = 0; s < sweeps; ++s) relax(L.A, L.red, b, x), relax(L.A, L.black, b, x);
+        for (int s = 0; s < sweeps; ++s) relax(L.red, L.A.width, b, x), relax(L.black, L.A.width, b, x);
         // Restriction of the residual: the sum over each coarse unknown's children.
         const Level& C = m_levels[l + 1];
         std::vector<double>& bc = m_b[l + 1];
@@ -258,7 +288,7 @@ private:
         parallel_ranges(x.size(), 8192, [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t k = r.begin(); k != r.end(); ++k) x[k] += over_correction * xc[std::size_t(L.parent[k])];
         });
-        for (int s = 0; s < sweeps; ++s) relax(L.A, L.black, b, x), relax(L.A, L.red, b, x);
+        for (int s = 0; s < sweeps; ++s) relax(L.black, L.A.width, b, x), relax(L.red, L.A.width, b, x);
     }
 
     std::vector<Level> m_levels;
