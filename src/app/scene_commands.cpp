@@ -126,7 +126,11 @@ int bench_scene(const RunOptions& o) {
             const T far = T(1e30);
             for (int k = 0; k < 3; ++k) sim.advance_one_step(sim.next_dt(far));  // warm-up: caches, allocations
             sim.reset_stage_times();
-            const std::size_t reorders0 = sim.mpm() ? sim.grid().reorder_count() : 0;
+            auto reorders = [&] {  // by the MPM grid and by the projection's MAC grid
+                return (sim.mpm() ? sim.grid().reorder_count() : 0) +
+                       (sim.projection() ? sim.projection_solver()->reorder_count() : 0);
+            };
+            const std::size_t reorders0 = reorders();
             const auto t0 = std::chrono::steady_clock::now();
             for (int k = 0; k < o.steps; ++k) sim.advance_one_step(sim.next_dt(far));
             const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -139,7 +143,7 @@ int bench_scene(const RunOptions& o) {
                         sim.particles().size(), sim.active_blocks(), sim.active_cells(), o.steps,
                         int(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)));
             std::printf("  %.3g particle-steps/s (%.1f ns per particle-step); particles reordered on %zu of %d steps\n",
-                        n * o.steps / wall, wall * per, (sim.mpm() ? sim.grid().reorder_count() : 0) - reorders0, o.steps);
+                        n * o.steps / wall, wall * per, reorders() - reorders0, o.steps);
             std::printf("  ns per particle: sort %.1f, p2g (with stress) %.1f, grid update %.1f, g2p %.1f, particle update %.1f\n",
                         t.sort * per, t.p2g * per, t.grid * per, t.g2p * per, t.particles * per);
             long pages = 0, resident = 0;

@@ -15,6 +15,7 @@
 #include <cmath>
 #include <cstdint>
 #include <utility>
+#include <numeric>
 #include <vector>
 
 #include <tbb/parallel_for.h>
@@ -149,6 +150,19 @@ public:
     std::pair<const std::uint32_t*, const std::uint32_t*> block_positions(std::size_t b) const {
         return {m_bin_items.data() + m_bin_start[b], m_bin_items.data() + m_bin_start[b + 1]};
     }
+    /// Every position, block after block (the concatenation of block_positions): the order in
+    /// which the blocks' transfers visit them.
+    const std::vector<std::uint32_t>& bin_order() const { return m_bin_items; }
+    /// How many runs of consecutive indices bin_order has: one per occupied block when the
+    /// positions are stored in bin order, up to one per position when they are scattered.
+    std::size_t bin_runs() const {
+        std::size_t runs = 0;
+        for (std::size_t k = 0; k < m_bin_items.size(); ++k) runs += k == 0 || m_bin_items[k] != m_bin_items[k - 1] + 1;
+        return runs;
+    }
+    /// The caller stored the positions in bin order (new position k = old bin_order()[k]): the
+    /// bins now list 0 .. n - 1.
+    void positions_now_in_bin_order() { std::iota(m_bin_items.begin(), m_bin_items.end(), 0u); }
     /// 3^dim colours (block coordinates mod 3): two blocks of one colour lie 3 blocks apart along
     /// some axis, so the +-1 block neighbourhoods their positions' stencils reach never overlap.
     static constexpr int colours = dim == 2 ? 9 : 27;

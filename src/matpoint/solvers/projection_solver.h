@@ -152,6 +152,8 @@ public:
     const MacGrid<T, dim>& mac() const { return m_mac; }
     const MaterialMask& materials_owned() const { return m_fluid; }
     const ProjectionStats& last() const { return m_last; }
+    /// How many steps reordered the particles (keep_block_order).
+    std::size_t reorder_count() const { return m_reorders; }
     /// The worst step since the last call (then reset).
     ProjectionStats take_stats() { return std::exchange(m_worst, ProjectionStats{}); }
 
@@ -265,7 +267,11 @@ private:
     template <class Kernel>
     void build_cells(StepContext<T, dim>& c, T dt, Bodies& bodies, std::vector<CellLabel>* labels = nullptr) {
         find_particles(c.particles);
-        m_mac.rebuild(m_fluid.all() ? c.particles.x : fluid_positions(c.particles), Kernel::support);
+        if (m_fluid.all())
+            m_mac.rebuild(c.particles.x, Kernel::support);
+        else
+            m_mac.rebuild(fluid_positions(c.particles), Kernel::support);
+        if (m_fluid.all()) keep_block_order(c.particles);
         label_cells(m_mac, c.colliders, double(c.time) + double(dt));
         m_cut = cut_faces(m_mac, c.colliders, double(c.time) + double(dt));
         if (m_cut.any) {
@@ -275,6 +281,17 @@ private:
         if (bodies.walls) bodies.wall_cells = bodies.walls->mark_solid_cells(m_mac, c.particles);
         if (labels) *labels = m_mac.label;
         if (bodies.coupled) bodies.cells = bodies.coupled->mark_solid_cells(m_mac, c.particles);
+    }
+
+    /// Stores the particles block by block (MacGrid::bin_order) once their order has decayed to
+    /// runs of fewer than 16 particles on average, so that the transfers read and write them
+    /// in long runs (a liquid alone: with MPM bodies the MPM grid orders all particles). On the
+    /// 3D dam break that is nearly every step, and the step 8% faster for it (measured).
+    void keep_block_order(ParticleSet<T, dim>& p) {
+        if (m_mac.bin_runs() * 16 <= p.size()) return;
+        p.permute_gathered(m_mac.bin_order(), m_scratch);
+        m_mac.positions_now_in_bin_order();
+        ++m_reorders;
     }
 
     /// Extrapolates the face velocities from the known faces (wall faces, and fluid faces that got
@@ -479,6 +496,8 @@ private:
     T m_density, m_viscosity;
     MacGrid<T, dim> m_mac;
     std::vector<std::uint32_t> m_ids;  ///< the fluid's particles (when it owns only some materials)
+    typename ParticleSet<T, dim>::Scratch m_scratch;  ///< keep_block_order's spare arrays
+    std::size_t m_reorders = 0;           ///< keep_block_order's reorders
     CutFaces<T, dim> m_cut;            ///< the colliders' open fractions of this step's faces
     ProjectionStats m_last, m_worst;
 };
