@@ -131,8 +131,9 @@ struct MacStencils {
     std::array<std::array<T, dim>, 2> frac;  ///< x - x_base in cells
 
     MacStencils(const MacGrid<T, dim>& mac, const Vec<T, dim>& x) {
+        const T inv_dx = T(1) / mac.dx();  // one division per point (face_lattice_position divides: round-off apart)
         for (int b = 0; b < dim; ++b) {
-            const T qc = (x[b] - mac.domain_min()[b]) / mac.dx() - T(0.5);
+            const T qc = (x[b] - mac.domain_min()[b]) * inv_dx - T(0.5);
             for (int l = 0; l < 2; ++l) {
                 const T q = l ? qc + T(0.5) : qc;
                 std::array<T, S> dw;

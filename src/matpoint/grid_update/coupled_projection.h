@@ -262,8 +262,9 @@ SolveReport project_coupled(MacGrid<T, dim>& mac, const PoissonSystem& P, const 
     const PoissonSystem M = L.preconditioner_system();
     const PoissonPreconditioner precon(mac, M, kind);
     std::vector<double> q;
+    PoissonPreconditioner::Workspace w = precon.workspace();
     const SolveReport rep = pcg([&](const std::vector<double>& s, std::vector<double>& y) { L.multiply(s, y); },
-                                [&](const std::vector<double>& r, std::vector<double>& z) { precon.apply(r, z); },
+                                [&](const std::vector<double>& r, std::vector<double>& z) { precon.apply(r, z, w); },
                                 b, q, tolerance, scale, max_iterations);
     const auto du = pressure_face_change(mac, P, q, fluid ? std::vector<T>{} : surface);
     for (int a = 0; a < dim; ++a)

@@ -79,19 +79,30 @@ public:
             m_levels.back().parent.clear();
         }
         factor_coarsest();
-        m_x.resize(m_levels.size());
-        m_b.resize(m_levels.size());
-        for (std::size_t l = 0; l < m_levels.size(); ++l)
-            m_x[l].resize(m_levels[l].A.cell.size()), m_b[l].resize(m_levels[l].A.cell.size());
     }
 
     std::size_t levels() const { return m_levels.size(); }
 
+    /// Per level the solution and right-hand side of a V-cycle: one per solve, so that solves
+    /// with the same preconditioner may run at the same time.
+    struct Workspace {
+        std::vector<std::vector<double>> x, b;
+    };
+    Workspace workspace() const {
+        Workspace w;
+        for (const Level& L : m_levels) w.x.emplace_back(L.A.cell.size()), w.b.emplace_back(L.A.cell.size());
+        return w;
+    }
+
     /// z = M^-1 r: one V-cycle from z = 0.
+    void apply(const std::vector<double>& r, std::vector<double>& z, Workspace& w) const {
+        w.b[0] = r;
+        cycle(0, w);
+        z = w.x[0];
+    }
     void apply(const std::vector<double>& r, std::vector<double>& z) const {
-        m_b[0] = r;
-        cycle(0);
-        z = m_x[0];
+        Workspace w = workspace();
+        apply(r, z, w);
     }
 
 private:
@@ -253,10 +264,10 @@ private:
         });
     }
 
-    void cycle(std::size_t l) const {
+    void cycle(std::size_t l, Workspace& w) const {
         const Level& L = m_levels[l];
-        std::vector<double>& x = m_x[l];
-        const std::vector<double>& b = m_b[l];
+        std::vector<double>& x = w.x[l];
+        const std::vector<double>& b = w.b[l];
         if (l + 1 == m_levels.size()) {
             Eigen::Map<const Eigen::VectorXd> rhs(b.data(), Eigen::Index(b.size()));
             Eigen::Map<Eigen::VectorXd>(x.data(), Eigen::Index(x.size())) = m_coarsest.solve(rhs);
@@ -266,7 +277,7 @@ private:
         for (int s = 0; s < sweeps; ++s) relax(L.red, L.A.width, b, x), relax(L.black, L.A.width, b, x);
         // Restriction of the residual: the sum over each coarse unknown's children.
         const Level& C = m_levels[l + 1];
-        std::vector<double>& bc = m_b[l + 1];
+        std::vector<double>& bc = w.b[l + 1];
         const auto W = std::size_t(L.A.width);
         parallel_ranges(bc.size(), 2048, [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t I = r.begin(); I != r.end(); ++I) {
@@ -283,8 +294,8 @@ private:
                 bc[I] = sum;
             }
         });
-        cycle(l + 1);
-        const std::vector<double>& xc = m_x[l + 1];
+        cycle(l + 1, w);
+        const std::vector<double>& xc = w.x[l + 1];
         parallel_ranges(x.size(), 8192, [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t k = r.begin(); k != r.end(); ++k) x[k] += over_correction * xc[std::size_t(L.parent[k])];
         });
@@ -294,7 +305,6 @@ private:
     std::vector<Level> m_levels;
     std::vector<std::uint32_t> m_order;  ///< the fine unknowns in Morton order (level 1's children)
     Eigen::LLT<Eigen::MatrixXd> m_coarsest;
-    mutable std::vector<std::vector<double>> m_x, m_b;  ///< per level: solution and right-hand side
 };
 
 }  // namespace matpoint

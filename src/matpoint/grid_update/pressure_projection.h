@@ -140,10 +140,15 @@ public:
         for (std::size_t k = 0; k < coords.size(); ++k) coords[k] = mac.coords(std::size_t(M.cell[k]));
         m_multigrid.emplace(M, coords);
     }
+    /// What one solve's applications need of their own (see MultigridPreconditioner::Workspace).
+    struct Workspace {
+        std::optional<MultigridPreconditioner::Workspace> multigrid;
+    };
+    Workspace workspace() const { return m_multigrid ? Workspace{m_multigrid->workspace()} : Workspace{}; }
     /// z = M^-1 r.
-    void apply(const std::vector<double>& r, std::vector<double>& z) const {
+    void apply(const std::vector<double>& r, std::vector<double>& z, Workspace& w) const {
         if (m_multigrid)
-            m_multigrid->apply(r, z);
+            m_multigrid->apply(r, z, *w.multigrid);
         else
             mic0_apply(m_M, m_mic0, r, z);
     }
@@ -155,12 +160,13 @@ private:
 };
 
 /// Solves P x = b by CG (core/pcg.h) preconditioned with precon (built for P) until
-/// max |r| <= tolerance * scale.
+/// max |r| <= tolerance * scale. Solves with the same P and precon may run at the same time.
 inline SolveReport solve_poisson(const PoissonSystem& P, const PoissonPreconditioner& precon, const std::vector<double>& b,
                                  std::vector<double>& x, double tolerance, double scale, int max_iterations) {
     x.clear();  // x = 0: r = b
+    PoissonPreconditioner::Workspace w = precon.workspace();
     return pcg([&](const std::vector<double>& s, std::vector<double>& y) { P.multiply(s, y); },
-               [&](const std::vector<double>& r, std::vector<double>& z) { precon.apply(r, z); }, b, x, tolerance,
+               [&](const std::vector<double>& r, std::vector<double>& z) { precon.apply(r, z, w); }, b, x, tolerance,
                scale, max_iterations);
 }
 

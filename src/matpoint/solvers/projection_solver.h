@@ -13,6 +13,8 @@
 #include <utility>
 #include <vector>
 
+#include <tbb/parallel_invoke.h>
+
 #include "matpoint/core/pcg.h"
 #include "matpoint/core/stage_times.h"
 #include "matpoint/g2p/mac_to_particles.h"
@@ -380,34 +382,48 @@ private:
         // The fluid's share of each face: the colliders' open fraction (cut cells), times the
         // bodies' fluid share where they couple two-way.
         std::array<std::vector<T>, dim> share;
-        const CutFaces<T, dim>* cut = m_cut.any ? &m_cut : nullptr;
-        // Without two-way bodies the pressure and the volume correction solve the same matrix:
-        // it and its preconditioner are built once.
-        std::optional<PoissonSystem> fluid;
-        std::optional<PoissonPreconditioner> precon;
-        if (!bodies.coupled) {
-            fluid.emplace(poisson_system(m_mac, surface, cut ? &m_cut.open : nullptr));
-            precon.emplace(m_mac, *fluid, m_settings.pressure_preconditioner);
+        std::array<std::vector<T>, dim> correction;
+        const bool correct = m_settings.volume_correction > 0 && correction_dt > T(0);
+        bool any = false;  // some cell has a correction target
+        std::vector<T> source;
+        SolveReport r, v;
+        if (bodies.coupled) {
+            r = project_with_bodies<Kernel>(p, dt, surface, bodies, share);
+            if (correct) source = volume_correction_source(rho, correction_dt, any);
+            // The fluid alone (the bodies as walls): the correction moves only the liquid's particles.
+            if (any) correction = correction_velocity(poisson_system(m_mac, surface, &share), nullptr, source, surface, v);
+        } else {
+            // Without two-way bodies the pressure and the volume correction solve the same matrix:
+            // it and its preconditioner are built once, and the two solves, independent of each
+            // other, run at the same time (each in parallel too).
+            const CutFaces<T, dim>* cut = m_cut.any ? &m_cut : nullptr;
+            const PoissonSystem fluid = poisson_system(m_mac, surface, cut ? &m_cut.open : nullptr);
+            const PoissonPreconditioner precon(m_mac, fluid, m_settings.pressure_preconditioner);
+            if (correct) source = volume_correction_source(rho, correction_dt, any);
+            tbb::parallel_invoke(
+                [&] {
+                    r = project_pressure(m_mac, fluid, m_density, dt, m_settings.pressure_tolerance,
+                                         m_settings.pressure_max_iterations, surface, m_settings.pressure_preconditioner,
+                                         cut, &precon);
+                },
+                [&] {
+                    if (any) correction = correction_velocity(fluid, &precon, source, surface, v);
+                });
         }
-        const SolveReport r = bodies.coupled ? project_with_bodies<Kernel>(p, dt, surface, bodies, share)
-                                             : project_pressure(m_mac, *fluid, m_density, dt, m_settings.pressure_tolerance,
-                                                                m_settings.pressure_max_iterations, surface,
-                                                                m_settings.pressure_preconditioner, cut, &*precon);
         stats.pressure_iterations = r.iterations;
         stats.pressure_residual = r.residual;
         stats.note("pressure", r);
-        std::array<std::vector<T>, dim> correction;
-        if (!(m_settings.volume_correction > 0) || !(correction_dt > T(0))) return correction;
-        bool any = false;
-        const std::vector<T> source = volume_correction_source(rho, correction_dt, any);
-        if (!any) return correction;
-        // The fluid alone (the bodies as walls): the correction moves only the liquid's particles.
-        if (bodies.coupled) fluid.emplace(poisson_system(m_mac, surface, &share));
-        SolveReport v;
-        correction = volume_correction_velocity(m_mac, *fluid, source, 1e-3, m_settings.pressure_max_iterations, surface, v,
-                                                m_settings.pressure_preconditioner, precon ? &*precon : nullptr);
-        stats.note("volume correction", v);
+        if (any) stats.note("volume correction", v);
         return correction;
+    }
+
+    /// The volume correction's advection-only velocity for the divergence targets `source`
+    /// (precon: built for P, or null).
+    std::array<std::vector<T>, dim> correction_velocity(const PoissonSystem& P, const PoissonPreconditioner* precon,
+                                                        const std::vector<T>& source, const std::vector<T>& surface,
+                                                        SolveReport& report) const {
+        return volume_correction_velocity(m_mac, P, source, 1e-3, m_settings.pressure_max_iterations, surface, report,
+                                          m_settings.pressure_preconditioner, precon);
     }
 
     /// The coupled solve of the liquid and the MPM bodies' nodes (two_way_coupling.h), whose
