@@ -83,9 +83,19 @@ public:
     /// position in x, builds the neighbour tables and the positions' block bins, and resets all
     /// cell and face data. Deterministic: the result depends on x alone, never on the threads.
     void rebuild(const std::vector<Vec<T, dim>>& x, int reach) {
+        // Each position's block key and cell within its block (neighbours mostly share a block:
+        // its key is encoded once per run).
         std::vector<std::uint64_t> keys(x.size());
-        parallel_ranges(x.size(), 8192, [&](const tbb::blocked_range<std::size_t>& r) {
-            for (std::size_t i = r.begin(); i != r.end(); ++i) keys[i] = block_key(cell_of(x[i]));
+        std::vector<std::uint8_t> local(x.size());
+        parallel_ranges(x.size(), 4096, [&](const tbb::blocked_range<std::size_t>& r) {
+            IVec<dim> last = IVec<dim>::Constant(-1);
+            std::uint64_t key = 0;
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                const IVec<dim> g = cell_of(x[i]), block = block_of(g);
+                if (block != last) last = block, key = morton_encode<dim>(block);
+                keys[i] = key;
+                local[i] = std::uint8_t(local_index(g));
+            }
         });
         // The blocks that hold a position: most held one at the last rebuild (found in its table,
         // already in order), the few others are sorted and merged in (a sort of every
@@ -117,7 +127,7 @@ public:
         for (std::size_t i = 0; i < x.size(); ++i) {
             if (keys[i] != last) last = keys[i], s = seed_table.find(last);
             seed_of[i] = s;
-            occupied[std::size_t(s)] |= 1ull << local_index(cell_of(x[i]));
+            occupied[std::size_t(s)] |= 1ull << local[i];
         }
         activate_blocks(seeds, occupied, reach);
         bin_positions(seeds, seed_of);

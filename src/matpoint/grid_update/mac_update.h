@@ -74,13 +74,12 @@ void apply_mac_gravity(MacGrid<T, dim>& mac, const Vec<T, dim>& g, T dt) {
 /// known: one std::vector<std::uint8_t> per component (std::array of dim), updated in place.
 template <class T, int dim, class Known>
 void extrapolate_velocities(MacGrid<T, dim>& mac, Known& known, int layers) {
-    std::vector<std::uint32_t> todo;  // the faces still unknown, in cell order
-    std::vector<T> value;
-    std::vector<std::uint8_t> newly;
-    for (int a = 0; a < dim; ++a) {
+    tbb::parallel_for(0, dim, [&](int a) {  // the components side by side: each reads and writes its own
+        std::vector<std::uint32_t> todo;  // the faces still unknown, in cell order
+        std::vector<T> value;
+        std::vector<std::uint8_t> newly;
         auto& u = mac.u[a];
-        auto& k = known[a];
-        todo.clear();
+        auto& k = known[std::size_t(a)];
         for (std::size_t i = 0; i < mac.size(); ++i)
             if (!k[i]) todo.push_back(std::uint32_t(i));
         for (int layer = 0; layer < layers && !todo.empty(); ++layer) {
@@ -110,7 +109,7 @@ void extrapolate_velocities(MacGrid<T, dim>& mac, Known& known, int layers) {
             if (kept == todo.size()) break;
             todo.resize(kept);
         }
-    }
+    });
 }
 
 /// The part W of the kernel around a point of cell i that lies inside the domain:

@@ -102,18 +102,22 @@ SolveReport apply_viscosity(MacGrid<T, dim>& mac, T nu, T dt, bool no_slip, doub
     SolveReport worst;
     const double c = double(dt) * double(nu) / (double(mac.dx()) * double(mac.dx()));
     if (!(c > 0)) return worst;
-    for (int a = 0; a < dim; ++a) {
+    // The components' systems share nothing (each reads and writes its own u[a]): solved side by side.
+    std::array<SolveReport, std::size_t(dim)> reports;
+    tbb::parallel_for(0, dim, [&](int a) {
         const ViscositySystem<dim> S = viscosity_system(mac, a, c, no_slip, held ? &(*held)[std::size_t(a)] : nullptr);
         const std::size_t n = S.face.size();
-        if (n == 0) continue;
+        if (n == 0) return;
         std::vector<double> x(n);
         for (std::size_t k = 0; k < n; ++k) x[k] = S.b[k] / S.diag[k];
-        const SolveReport rep = pcg([&](const std::vector<double>& v, std::vector<double>& y) { S.multiply(v, y); },
-                                    [&](const std::vector<double>& r, std::vector<double>& z) {
-                                        for (std::size_t k = 0; k < n; ++k) z[k] = r[k] / S.diag[k];
-                                    },
-                                    S.b, x, tolerance, S.scale, max_iterations);
+        reports[std::size_t(a)] = pcg([&](const std::vector<double>& v, std::vector<double>& y) { S.multiply(v, y); },
+                                      [&](const std::vector<double>& r, std::vector<double>& z) {
+                                          for (std::size_t k = 0; k < n; ++k) z[k] = r[k] / S.diag[k];
+                                      },
+                                      S.b, x, tolerance, S.scale, max_iterations);
         for (std::size_t k = 0; k < n; ++k) mac.u[a][std::size_t(S.face[k])] = T(x[k]);
+    });
+    for (const SolveReport& rep : reports) {
         if (rep.iterations > worst.iterations) worst.iterations = rep.iterations;
         worst.residual = std::max(worst.residual, rep.residual);
         worst.converged = worst.converged && rep.converged;

@@ -110,6 +110,11 @@ public:
                 particles_to_mac<Kernel>(c.particles, ids(), m_plan, m_mac);
             }
             std::array<std::vector<T>, dim> correction;
+            std::vector<T> rho;  // the liquid's particles stay put over the substeps: summed once
+            {
+                StageTimer timer(c.times.grid);
+                rho = densities(c.particles);
+            }
             std::vector<char> was_body(m_mac.size(), 0);
             // The liquid moves through the mean of the substeps' fields, as the bodies moved with
             // theirs (not through the last field alone).
@@ -131,7 +136,7 @@ public:
                     StepContext<T, dim> cj{c.particles, c.materials, c.colliders, t, c.times};
                     set_boundary_velocities<Kernel>(cj, h, bodies);
                     apply_forces(h, stats, bodies, j == 0);
-                    correction = project<Kernel>(cj, h, stats, bodies, j + 1 == substeps ? dt : T(0));
+                    correction = project<Kernel>(cj, h, stats, bodies, j + 1 == substeps ? dt : T(0), rho);
                     keep_liquid_velocities(bodies);
                     extrapolate<Kernel>(false, bodies.held);
                     accumulate_mean(mean_u, j, substeps);
@@ -215,9 +220,14 @@ private:
             std::array<std::vector<T>, dim> correction;  // advection-only velocity of the volume correction
             {
                 StageTimer timer(c.times.grid);  // (2)
-                set_boundary_velocities<Kernel>(c, dt, bodies);
-                apply_forces(dt, stats, bodies, true);
-                correction = project<Kernel>(c, dt, stats, bodies, dt);
+                // The densities read only the particles: they are summed while the forces act.
+                std::vector<T> rho;
+                tbb::parallel_invoke([&] { rho = densities(c.particles); },
+                                     [&] {
+                                         set_boundary_velocities<Kernel>(c, dt, bodies);
+                                         apply_forces(dt, stats, bodies, true);
+                                     });
+                correction = project<Kernel>(c, dt, stats, bodies, dt, rho);
                 extrapolate<Kernel>(false, bodies.held);
             }
             {
@@ -364,15 +374,24 @@ private:
         }
     }
 
+    /// The fluid's densities at the cell centres (mac_update.h's cell_densities, before the
+    /// colliders' correction), where the volume correction or the ghost-fluid surface reads them;
+    /// empty otherwise.
+    std::vector<T> densities(const ParticleSet<T, dim>& p) const {
+        if (!(m_settings.volume_correction > 0) && !m_settings.ghost_fluid) return {};
+        return cell_densities(m_mac, p, ids());
+    }
+
     /// The pressure projection, then the volume correction's advection-only velocity for an
     /// advection over correction_dt (empty arrays where it does not run; correction_dt = 0: not now).
+    /// densities: the cells' densities (densities()), to which the colliders' correction is applied here.
     template <class Kernel>
     std::array<std::vector<T>, dim> project(const StepContext<T, dim>& c, T dt, ProjectionStats& stats, Bodies& bodies,
-                                            T correction_dt) {
+                                            T correction_dt, const std::vector<T>& densities) {
         const ParticleSet<T, dim>& p = c.particles;
         std::vector<T> surface, rho;
-        if (m_settings.volume_correction > 0 || m_settings.ghost_fluid) {
-            rho = cell_densities(m_mac, p, ids());
+        if (!densities.empty()) {
+            rho = densities;
             divide_by_open_kernel_weight(m_mac, m_cut, c.colliders, double(c.time) + double(dt), rho);
         }
         if (m_settings.ghost_fluid) {
@@ -399,14 +418,14 @@ private:
             const CutFaces<T, dim>* cut = m_cut.any ? &m_cut : nullptr;
             const PoissonSystem fluid = poisson_system(m_mac, surface, cut ? &m_cut.open : nullptr);
             const PoissonPreconditioner precon(m_mac, fluid, m_settings.pressure_preconditioner);
-            if (correct) source = volume_correction_source(rho, correction_dt, any);
             tbb::parallel_invoke(
                 [&] {
                     r = project_pressure(m_mac, fluid, m_density, dt, m_settings.pressure_tolerance,
                                          m_settings.pressure_max_iterations, surface, m_settings.pressure_preconditioner,
                                          cut, &precon);
                 },
-                [&] {
+                [&] {  // the targets read the densities and labels only
+                    if (correct) source = volume_correction_source(rho, correction_dt, any);
                     if (any) correction = correction_velocity(fluid, &precon, source, surface, v);
                 });
         }
