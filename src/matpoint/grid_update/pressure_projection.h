@@ -263,13 +263,15 @@ SolveReport project_pressure(MacGrid<T, dim>& mac, const PoissonSystem& P, T rho
     const SolveReport rep = precon ? solve_poisson(P, *precon, b, q, tolerance, scale, max_iterations)
                                    : solve_poisson(mac, P, kind, b, q, tolerance, scale, max_iterations);
     const auto du = pressure_face_change(mac, P, q, surface);
-    for (int a = 0; a < dim; ++a)
-        for (std::size_t i = 0; i < mac.size(); ++i) mac.u[a][i] += du[a][i];
     const double to_pressure = double(rho) * dx / double(dt);
-    for (std::size_t i = 0; i < mac.size(); ++i) {
-        const std::int32_t k = P.unknown[i];
-        mac.pressure[i] = k >= 0 ? T(q[std::size_t(k)] * to_pressure) : T(0);
-    }
+    parallel_ranges(mac.size(), 4096, [&](const tbb::blocked_range<std::size_t>& r) {
+        for (int a = 0; a < dim; ++a)
+            for (std::size_t i = r.begin(); i != r.end(); ++i) mac.u[a][i] += du[a][i];
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            const std::int32_t k = P.unknown[i];
+            mac.pressure[i] = k >= 0 ? T(q[std::size_t(k)] * to_pressure) : T(0);
+        }
+    });
     return rep;
 }
 

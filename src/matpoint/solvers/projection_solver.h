@@ -15,6 +15,7 @@
 
 #include <tbb/parallel_invoke.h>
 
+#include "matpoint/core/parallel.h"
 #include "matpoint/core/pcg.h"
 #include "matpoint/core/stage_times.h"
 #include "matpoint/g2p/mac_to_particles.h"
@@ -312,14 +313,15 @@ private:
     template <class Kernel>
     void extrapolate(bool with_weight, const std::array<std::vector<char>, dim>& held) {
         std::array<std::vector<std::uint8_t>, dim> known;
-        for (int a = 0; a < dim; ++a) {
-            known[a].assign(m_mac.size(), 0);
-            for (std::size_t i = 0; i < m_mac.size(); ++i) {
-                const FaceKind k = m_mac.kind[a][i];
-                known[a][i] = k == FaceKind::wall || (k == FaceKind::fluid && (!with_weight || m_mac.weight[a][i] > T(0))) ||
-                              (!held[a].empty() && held[a][i]);
-            }
-        }
+        for (int a = 0; a < dim; ++a) known[a].resize(m_mac.size());
+        parallel_ranges(m_mac.size(), 4096, [&](const tbb::blocked_range<std::size_t>& r) {
+            for (int a = 0; a < dim; ++a)
+                for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                    const FaceKind k = m_mac.kind[a][i];
+                    known[a][i] = k == FaceKind::wall || (k == FaceKind::fluid && (!with_weight || m_mac.weight[a][i] > T(0))) ||
+                                  (!held[a].empty() && held[a][i]);
+                }
+        });
         extrapolate_velocities(m_mac, known, Kernel::support + 1);
     }
 
