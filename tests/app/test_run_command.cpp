@@ -442,6 +442,32 @@ TEST_CASE("resume: after SIGKILL or SIGINT the resumed run's final frame is the 
     CHECK(err == "matpoint: error: /no/such/run: not a matpoint run folder (no run.json)\n");
 }
 
+TEST_CASE("resume: a projection liquid, whose particles the solver reorders block by block, resumes bit for bit",
+          "[long][app][2d][projection]") {
+    // The reorder depends on the storage order, which the checkpoint keeps: the resumed run makes the
+    // same reorders and sums in the same order as the uninterrupted one.
+    const fs::path scene = write_scene("matpoint_resume_projection.json", R"({
+      "dim": 2, "domain": {"min": [0, 0], "max": [1.0, 0.6]}, "dx": 0.005, "gravity": [0, -9.81],
+      "end_time": 0.8, "frame_rate": 50, "solver": {"fluid": "projection", "cfl": 1},
+      "bodies": [{"name": "water", "material": "water", "shape": {"type": "box", "min": [0, 0], "max": [0.2, 0.4]}}]
+    })");
+    const fs::path ref = fs::temp_directory_path() / "matpoint_resume_projection_ref";
+    const fs::path out = fs::temp_directory_path() / "matpoint_resume_projection_cut";
+    fs::remove_all(ref), fs::remove_all(out);
+    REQUIRE(run_matpoint("run " + scene.string() + " --quiet --threads 2 --out " + ref.string()) == 0);
+    const pid_t pid =
+        spawn_matpoint({"run", scene.string(), "--quiet", "--threads", "1", "--checkpoint-every", "1", "--out", out.string()});
+    REQUIRE(pid > 0);
+    wait_for_rows(out, 10);
+    kill(pid, SIGKILL);
+    wait_exit(pid);
+    const int written = frame_count((out / "particles.h5").string());
+    CHECK(written < 41);  // stopped part-way
+    CHECK(run_matpoint("resume " + out.string() + " --threads 2") == 0);
+    REQUIRE(frame_count((out / "particles.h5").string()) == 41);
+    check_same_frame(ref, out, 40);
+}
+
 TEST_CASE("on instability: stop exits 3 at once, retry halves dt until the frame passes or stops after 4",
           "[app][2d]") {
     // Neo-Hookean slab (c = sqrt((lambda + 2 mu) / rho) = 116 m/s, dx = 0.025: stable dt = dx / c = 2.2e-4 s).
