@@ -147,16 +147,11 @@ struct MacStencils {
     /// Component a's one-axis weights along b, and the fraction.
     const std::array<T, S>& weights(int a, int b) const { return w[std::size_t(lattice(a, b))][std::size_t(b)]; }
     T fraction(int a, int b) const { return frac[std::size_t(lattice(a, b))][std::size_t(b)]; }
-    /// Window index of component a's first stencil node (see window_start), -1 outside the window.
+    /// Window index of component a's first stencil node (the free window_start), -1 outside the window.
     int window_start(const MacWindow<dim>& window, int a) const {
-        constexpr int W = MacWindow<dim>::width;
-        int start = 0;
-        for (int b = dim - 1; b >= 0; --b) {
-            const int rel = base[std::size_t(lattice(a, b))][std::size_t(b)] - window.origin[b];
-            if (rel < 0 || rel > W - S) return -1;
-            start = start * W + rel;
-        }
-        return start;
+        IVec<dim> first;
+        for (int b = 0; b < dim; ++b) first[b] = base[std::size_t(lattice(a, b))][std::size_t(b)];
+        return matpoint::window_start(window, first, S);
     }
 };
 
