@@ -77,6 +77,10 @@ Shape<dim> sphere(const Vec<double, dim>& c, double r) {
     return s;
 }
 
+/// A soft Neo-Hookean solid (E = 0.1 MPa), the tests' default body.
+inline constexpr const char* jelly =
+    R"({"model": "neo_hookean", "density": 1000, "youngs_modulus": 1e5, "poisson_ratio": 0.3})";
+
 /// A material from inline JSON text, e.g. R"({"model": "neo_hookean", ...})".
 template <int dim>
 Material<double, dim> material_from(const std::string& json_text, const std::string& name = "m") {

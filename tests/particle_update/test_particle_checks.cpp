@@ -23,13 +23,14 @@ std::string failure(Simulation<double, 2>& sim, double t_end) {
     return "";
 }
 
-const char* jelly = R"({"model": "neo_hookean", "density": 1000, "youngs_modulus": 1e5, "poisson_ratio": 0.3)";
+/// The neo-Hookean jelly without its closing brace: each case appends its own bounds.
+const char* jelly_open = R"({"model": "neo_hookean", "density": 1000, "youngs_modulus": 1e5, "poisson_ratio": 0.3)";
 
 }  // namespace
 
 TEST_CASE("checks: J past a material's J_max stops the step and names the bounds", "[particle_update][2d]") {
     Simulation<double, 2> sim = test::box_simulation<2>(0.02, Vec<double, 2>::Zero());
-    const int mat = sim.add_material(test::material_from<2>(std::string(jelly) + R"(, "J_max": 1.05})", "foam"));
+    const int mat = sim.add_material(test::material_from<2>(std::string(jelly_open) + R"(, "J_max": 1.05})", "foam"));
     const int body = test::add_body<2>(sim, "ball", mat, test::sphere<2>(Vec<double, 2>(0.5, 0.5), 0.15), 4,
                                        Vec<double, 2>::Zero());
     (void)body;
@@ -48,22 +49,22 @@ TEST_CASE("checks: J past a material's J_max stops the step and names the bounds
 }
 
 TEST_CASE("checks: J bounds in material JSON are validated", "[particle_update][materials]") {
-    CHECK_THROWS_WITH(test::material_from<2>(std::string(jelly) + R"(, "J_min": -0.1})"),
+    CHECK_THROWS_WITH(test::material_from<2>(std::string(jelly_open) + R"(, "J_min": -0.1})"),
                       Catch::Contains("/J_min: must be below 1 and at least 0, got -0.1"));
-    CHECK_THROWS_WITH(test::material_from<2>(std::string(jelly) + R"(, "J_max": 0.9})"),
+    CHECK_THROWS_WITH(test::material_from<2>(std::string(jelly_open) + R"(, "J_max": 0.9})"),
                       Catch::Contains("/J_max: must be above 1, got 0.9"));
     const auto fc = test::material_from<2>(
         R"({"model": "fixed_corotated", "density": 1000, "youngs_modulus": 1e5, "poisson_ratio": 0.3, "J_min": -0.5})");
     CHECK(fc.J_min == -0.5);  // fixed-corotated is defined through inversion
     CHECK(std::isinf(fc.J_max));
-    CHECK(test::material_from<2>(std::string(jelly) + "}").J_min == 0.0);
+    CHECK(test::material_from<2>(std::string(jelly_open) + "}").J_min == 0.0);
 }
 
 TEST_CASE("checks: a particle stepping more than a cell past the walls stops the run", "[particle_update][2d]") {
     SolverSettings s;
     s.fixed_dt = 1e-3;
     Simulation<double, 2> sim = test::box_simulation<2>(0.02, Vec<double, 2>::Zero(), s);
-    const int mat = sim.add_material(test::material_from<2>(std::string(jelly) + "}", "jelly"));
+    const int mat = sim.add_material(test::material_from<2>(std::string(jelly_open) + "}", "jelly"));
     // 2000 m/s: 2 m, a hundred cells, in one step (a CFL number of 100).
     test::add_body<2>(sim, "bullet", mat, test::box<2>(Vec<double, 2>(0.4, 0.4), Vec<double, 2>(0.5, 0.5)), 4,
                       Vec<double, 2>(2000.0, 0.0));
@@ -77,7 +78,7 @@ TEST_CASE("checks: a particle stepping more than a cell past the walls stops the
 
 TEST_CASE("checks: energy the step did not account for is caught at the next step", "[particle_update][2d]") {
     Simulation<double, 2> sim = test::box_simulation<2>(0.02, Vec<double, 2>(0, -9.81));
-    const int mat = sim.add_material(test::material_from<2>(std::string(jelly) + "}", "jelly"));
+    const int mat = sim.add_material(test::material_from<2>(std::string(jelly_open) + "}", "jelly"));
     test::add_body<2>(sim, "block", mat, test::box<2>(Vec<double, 2>(0.3, 0.5), Vec<double, 2>(0.6, 0.7)), 4,
                       Vec<double, 2>::Zero());
     sim.start();

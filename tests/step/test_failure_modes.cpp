@@ -42,7 +42,7 @@ double roughness(const Simulation<double, 2>& sim, F f) {
     return std::sqrt(sum2 / double(p.size()));
 }
 
-const char* jelly = R"({"model": "neo_hookean", "density": 1000, "youngs_modulus": 1e5, "poisson_ratio": 0.3})";
+using test::jelly;
 
 }  // namespace
 

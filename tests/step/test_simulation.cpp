@@ -22,7 +22,7 @@ Simulation<double, dim> make_sim(double dx, const Vec<double, dim>& g, SolverSet
     return test::box_simulation<dim>(dx, g, s, mode);
 }
 
-const char* jelly = R"({"model": "neo_hookean", "density": 1000, "youngs_modulus": 1e5, "poisson_ratio": 0.3})";
+using test::jelly;
 
 template <int dim>
 Vec<double, dim> centre_of_mass(const Simulation<double, dim>& sim) {
