@@ -166,13 +166,12 @@ target_compile_definitions(matpoint_verify PRIVATE MATPOINT_SOURCE_DIR="${PROJEC
 add_executable(matpoint_stream bench/stream.cpp)
 target_link_libraries(matpoint_stream PRIVATE TBB::tbb matpoint::warnings)
 
-# Unity builds (one translation unit per library, eight test files per unit): each file parses the
-# same Eigen, TBB, JSON and matpoint headers, 5-7 s of every compile here, and the Catch2 test
-# files instantiate the same helpers; merged, the two CI builds (release and sanitizers) take about
-# a third less CPU time on two cores. The core's instance files stay apart (each is a minute of
-# optimisation on its own, and they compile in parallel).
-set_target_properties(matpoint_geometry matpoint_io matpoint_render matpoint_export matpoint_app
-                      PROPERTIES UNITY_BUILD ON)
+# Unity builds where the files of a target share most of their headers (the Eigen, TBB, JSON and
+# matpoint headers: 5-7 s of each compile here): the io and app libraries (one unit each: 26 -> 17 s
+# and 55 -> 36 s of compile) and the tests (tests/CMakeLists.txt). Left apart: the core's instance
+# files (a minute of optimisation each, compiled in parallel), geometry and export, whose CGAL and
+# OpenVDB files dominate and grew when merged (54 -> 59 s, 37 -> 41 s).
+set_target_properties(matpoint_io matpoint_app PROPERTIES UNITY_BUILD ON)
 
 if(MATPOINT_BUILD_TESTS)
   enable_testing()

@@ -39,6 +39,8 @@ target_compile_definitions(matpoint_tests PRIVATE
   MATPOINT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   MATPOINT_BINARY="$<TARGET_FILE:matpoint>")
 add_dependencies(matpoint_tests matpoint)
+# Eight test files per unit (four units, about 100, 80, 45 and 25 s of compile in the release build:
+# two cores finish them together); 450 s of compile as separate files.
 set_target_properties(matpoint_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
 
 # One ctest test per Catch2 test case; [slow] cases are registered but labelled, so that

@@ -96,7 +96,51 @@ void check_all_plastic_models() {
     }(AllModels{});
 }
 
+/// HenckyElasticity::return_map in 2D (through b = F F^T, or the SVD where b's eigenvalues nearly
+/// coincide) against the SVD reference in double: F rebuilt as U diag(exp(eps)) V^T and tau as
+/// U diag(tau_i) U^T, for stretches from 30% down to 1e-9 apart, rotated and scaled.
+template <class T>
+void check_return_map_2d(double tolerance) {
+    const HenckyElasticity<T, 2> elastic{T(mu), T(lambda)};
+    const HenckyElasticity<double, 2> reference{mu, lambda};
+    // Any isotropic return: halve the deviator, add 1% of volume.
+    auto ret = [](auto& eps) {
+        using S = typename std::decay_t<decltype(eps)>::Scalar;
+        const LogStrainSplit<S, 2> e(eps);
+        eps = e.with_dev(e.dev * S(0.5)) + std::decay_t<decltype(eps)>::Constant(S(0.005));
+        return true;
+    };
+    std::mt19937 rng(11);
+    int apart = 0, close = 0;
+    for (int trial = 0; trial < 400; ++trial) {
+        const double amplitude = std::pow(10.0, -double(trial % 10));  // 1 ... 1e-9
+        const Mat<double, 2> F = (0.9 * test::random_rotation<2>(rng)) * test::random_deformation<2>(rng, 0.3 * amplitude);
+        if (F.determinant() < 0.3) continue;
+        const SignedSvd<double, 2> s = signed_svd<double, 2>(F);
+        Vec<double, 2> eps = HenckyElasticity<double, 2>::log_strain(s.sigma);
+        ret(eps);
+        const Mat<double, 2> F_expected = s.with(eps.array().exp().matrix());
+        const Mat<double, 2> tau_expected = s.U * reference.principal_tau(eps).asDiagonal() * s.U.transpose();
+        Mat<T, 2> Fe = F.cast<T>(), tau;
+        elastic.return_map(Fe, &tau, ret);
+        INFO("trial " << trial << ", singular values " << s.sigma.transpose());
+        CHECK((Fe.template cast<double>() - F_expected).norm() <= tolerance);
+        CHECK((tau.template cast<double>() - tau_expected).norm() <= tolerance * (2 * mu + lambda));
+        ++((s.sigma[0] - s.sigma[1]) / s.sigma[0] > 1e-3 ? apart : close);
+    }
+    CHECK(apart > 100);
+    CHECK(close > 100);
+}
+
 }  // namespace
+
+TEST_CASE("plasticity: the 2D return mapping through b = F F^T equals the SVD's, for stretches far apart and nearly "
+          "equal (double and float)",
+          "[materials][2d]") {
+    check_return_map_2d<double>(1e-12);
+    // float: rounding the input F alone moves the strains by 6e-8
+    check_return_map_2d<float>(2e-6);
+}
 
 TEST_CASE("plasticity: every plastic model's return mapping lands on its yield surface, is idempotent and leaves "
           "elastic states untouched (2d)",

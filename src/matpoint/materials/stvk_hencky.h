@@ -9,6 +9,7 @@
 /// it (Drucker-Prager, von Mises, Herschel-Bulkley) simple sets in eps: HenckyElasticity below is
 /// their shared elastic part. Defined for J > 0 only.
 #include <cmath>
+#include <limits>
 
 #include "matpoint/core/json_reader.h"
 #include "matpoint/core/svd.h"
@@ -44,12 +45,50 @@ struct HenckyElasticity {
     /// the stress, materials/plasticity.h) the Kirchhoff stress of the returned F_e is written
     /// there from the same decomposition, U diag(2 mu eps + lambda tr eps) U^T: the next P2G
     /// reads it instead of decomposing F_e again.
+    /// In 2D without a decomposition where it is well conditioned (return_map_2d).
     template <class Return>
     void return_map(Mat<T, dim>& F, Mat<T, dim>* tau, Return&& ret) const {
+        if constexpr (dim == 2)
+            if (return_map_2d(F, tau, ret)) return;
         const SignedSvd<T, dim> s = signed_svd<T, dim>(F);
         Vec<T, dim> eps = log_strain(s.sigma);
         if (ret(eps)) F = s.with(eps.array().exp().matrix());
         if (tau) *tau = s.U * principal_tau(eps).asDiagonal() * s.U.transpose();
+    }
+    /// return_map in 2D through b = F F^T = l1 P1 + l2 P2 (l = sigma^2, P the eigenprojectors):
+    ///   l1 = m + h, m = tr b / 2, h = sqrt(((b00 - b11) / 2)^2 + b01^2); l2 = J^2 / l1 (no cancellation)
+    ///   eps1 = log(l1) / 2, eps2 = log J - eps1                                 (two logs, one sqrt)
+    ///   f1 P1 + f2 P2 = f2 I + (f1 - f2) / (l1 - l2) (b - l2 I)                  (isotropic functions)
+    /// F_e = G F with G that function of exp(eps_returned - eps_trial), and tau that of the
+    /// principal stresses (G F = U diag(g sigma) V^T: the same U and V); no rotation is formed and
+    /// F_e needs no V (2D sand: particle update 141 -> 111 ns per particle). The rounding error of
+    /// (f1 - f2) / (l1 - l2) times b - l2 I is about epsilon |f'| l1 while (l1 - l2) / l1 >
+    /// sqrt(epsilon); closer eigenvalues, and J <= 0, return false: the signed SVD (core/svd.h)
+    /// handles them.
+    template <class Return>
+    bool return_map_2d(Mat<T, 2>& F, Mat<T, 2>* tau, Return& ret) const {
+        const T J = F.determinant();
+        const T p = F.row(0).squaredNorm(), r = F.row(1).squaredNorm(), q = F.row(0).dot(F.row(1));
+        const T m = T(0.5) * (p + r), h = std::sqrt(T(0.25) * (p - r) * (p - r) + q * q);
+        const T l1 = m + h;
+        if (!(J > T(0)) || !(T(2) * h > std::sqrt(std::numeric_limits<T>::epsilon()) * l1)) return false;
+        const T l2 = J * J / l1, inv_gap = T(1) / (l1 - l2);
+        auto of_b = [&](T f1, T f2) {
+            const T k = (f1 - f2) * inv_gap;
+            Mat<T, 2> M;
+            M << k * (p - l2) + f2, k * q, k * q, k * (r - l2) + f2;
+            return M;
+        };
+        Vec<T, 2> eps;
+        eps[0] = T(0.5) * std::log(l1);
+        eps[1] = std::log(J) - eps[0];
+        const Vec<T, 2> trial = eps;
+        if (ret(eps)) F = of_b(std::exp(eps[0] - trial[0]), std::exp(eps[1] - trial[1])) * F;
+        if (tau) {
+            const Vec<T, 2> t = principal_tau(eps);
+            *tau = of_b(t[0], t[1]);
+        }
+        return true;
     }
     /// eps = log(sigma); sigma <= 0 (an inverted F, which the J check stops first) reads as a
     /// tiny stretch, so that the stress stays finite until the check reports it.
