@@ -1,7 +1,7 @@
 #pragma once
 // Plastic-flow scenes and their measurements, shared by tests/step/test_plastic_flows.cpp and the
 // verification driver (verify/plasticity_studies.h): the granular column collapse and its deposit,
-// the Bingham channel and its velocity profile.
+// the Bingham channel and its velocity profile; the bar between grips of the J2 tension test.
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -108,5 +108,26 @@ inline Slice slice_at(const Simulation<double, 2>& sim, const std::vector<Vec<do
     return s;
 }
 
+
+/// A bar of `material` (L x W x W, centred at x = x_c, y = z = 0.02 + W / 2) between two grips G long
+/// (body 0 at x_c - L/2, 2 at x_c + L/2; the bar is body 1): elastic blocks 1e9 Pa stiff and 8e9
+/// kg/m^3 dense, which a soft bar's pull barely slows. 3D, no gravity, 8 particles per cell.
+inline json pulled_bar(const json& material, double dx, double L, double W, double G, double x_c) {
+    const json grip = {{"model", "stvk_hencky"}, {"density", 8e9}, {"youngs_modulus", 1e9}, {"poisson_ratio", 0.3}};
+    auto body = [&](const char* name, const json& m, double x0, double x1) {
+        return json{{"name", name},
+                    {"material", m},
+                    {"particles_per_cell", 8},
+                    {"shape", {{"type", "box"}, {"min", {x0, 0.02, 0.02}}, {"max", {x1, 0.02 + W, 0.02 + W}}}}};
+    };
+    return {{"dim", 3},
+            {"domain", {{"min", {0, 0, 0}}, {"max", {2 * x_c, 0.04 + W, 0.04 + W}}}},
+            {"dx", dx},
+            {"gravity", {0, 0, 0}},
+            {"end_time", 1.0},
+            {"bodies",
+             {body("grip-", grip, x_c - L / 2 - G, x_c - L / 2), body("bar", material, x_c - L / 2, x_c + L / 2),
+              body("grip+", grip, x_c + L / 2, x_c + L / 2 + G)}}};
+}
 
 }  // namespace matpoint::test

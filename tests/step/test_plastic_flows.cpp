@@ -3,7 +3,8 @@
 // 2005, as consolidated by Lagree, Staron & Popinet 2011, JFM 686, eq. 3.1], a Bingham material in
 // a channel against its analytic plug flow [Bird, Dai & Yarusso 1983], snow that packs on impact
 // and stays packed [Stomakhin et al. 2013], a mud heap against the yield-stress shallow-layer theory
-// [Coussot, Proust & Ancey 1996], and the kept stress against its reference path, kirchhoff(F_e).
+// [Coussot, Proust & Ancey 1996], the kept stress against its reference path, kirchhoff(F_e), and a
+// J2 bar pulled and released by its grips against the uniaxial closed form [Simo & Hughes 1998].
 #include <catch2/catch.hpp>
 
 #include <algorithm>
@@ -198,4 +199,88 @@ TEST_CASE("plastic flows: the stress a return mapping keeps for P2G is kirchhoff
     Simulation<double, 3>& sim3 = *std::get<LoadedScene<3, double>>(s3).sim;
     sim3.advance_to(0.1);
     check(sim3);
+}
+
+TEST_CASE("plastic flows: a J2 bar pulled by its grips follows E to the yield stress, then E H / (E + H), and unloads "
+          "along E keeping its permanent strain [Simo & Hughes 1998, sec. 1.4]",
+          "[step][3d][long]") {
+    // The whole MPM step, not one material point (test_plasticity.cpp has that): a 0.1 x 0.02 x 0.02 m
+    // von Mises bar (E = 1 MPa, nu = 0.3, sigma_y = 30 kPa, H = 200 kPa) glued (one grid) to two
+    // grips 0.01 m long that move apart at -+V: elastic blocks 1e9 Pa stiff and 8e9 kg/m^3 dense,
+    // so that the bar's largest pull (17 N for 0.4 s) slows them by under 1% (a testing machine's
+    // crosshead: the ends move as prescribed, and the simulator accounts for every joule). The sides
+    // are free. The bar starts in the uniform stretching flow v = 2 V (x - x_c) / L, so no wave
+    // starts at the grips, and is unloaded by the same run with every velocity reversed (kinetic
+    // energy unchanged). Gauge: the middle half, its length from the mean positions of the particle
+    // layers at its ends, its stress the mean kept tau_xx (Kirchhoff: the Hencky closed form is
+    // tau = E eps, then sigma_y + E_t (eps - sigma_y / E), E_t = E H / (E + H)). Loaded to log strain
+    // 0.1 in 0.4 s (150 wave transits of the bar: quasi-static), unloaded to zero stress. Bound: the
+    // issue's 3%.
+    const double E = 1e6, nu = 0.3, sy = 3e4, H = 2e5, rho = 1000;
+    const double dx = 0.005, L = 0.1, W = 0.02, G = 0.01, x_c = 0.1, t_load = 0.4;
+    const double V = 0.5 * L * (std::exp(0.1) - 1) / t_load;  // each grip's speed: the bar to log strain 0.1
+    const json bar = {{"model", "von_mises"}, {"density", rho},     {"youngs_modulus", E},
+                      {"poisson_ratio", nu},  {"yield_stress", sy}, {"hardening_modulus", H}};
+    const json scene = pulled_bar(bar, dx, L, W, G, x_c);
+    auto loaded = load_scene_json(scene, MATPOINT_SOURCE_DIR "/scenes/test.json");
+    Simulation<double, 3>& sim = *std::get<LoadedScene<3, double>>(loaded).sim;
+    // The start: grips at -+V, the bar in the stretching flow between them.
+    SimulationState<double, 3> state = sim.state();
+    auto& p0 = state.particles;
+    std::map<std::int64_t, int> gauge;  // id -> -1 (layer at x_c - L/4), +1 (at x_c + L/4), 0 (between)
+    for (std::size_t i = 0; i < p0.size(); ++i) {
+        const double x = p0.x[i][0];
+        const bool in_bar = p0.body[i] == 1;
+        p0.v[i] = Vec<double, 3>(in_bar ? 2 * V / L * (x - x_c) : (x < x_c ? -V : V), 0, 0);
+        p0.C[i].setZero(), p0.C[i](0, 0) = in_bar ? 2 * V / L : 0;
+        state.energy.initial += 0.5 * p0.m[i] * p0.v[i].squaredNorm();  // the kinetic energy given at the start
+        if (in_bar && std::abs(x - x_c) <= L / 4 + dx / 2)
+            gauge[p0.id[i]] = std::abs(x - x_c) > L / 4 - dx / 2 ? (x > x_c ? 1 : -1) : 0;
+    }
+    state.energy.max_kinetic = state.energy.initial;
+    sim.restore(state);
+    const auto& p = sim.particles();
+    auto measure = [&] {  // (log strain, mean tau_xx) of the gauge
+        double sum[3] = {0, 0, 0}, count[3] = {0, 0, 0}, tau = 0, n = 0;
+        for (std::size_t i = 0; i < p.size(); ++i) {
+            const auto g = gauge.find(p.id[i]);
+            if (g == gauge.end()) continue;
+            sum[g->second + 1] += p.x[i][0], count[g->second + 1] += 1;
+            tau += p.tau[i](0, 0), n += 1;
+        }
+        return std::array<double, 2>{std::log((sum[2] / count[2] - sum[0] / count[0]) / (L / 2)), tau / n};
+    };
+    const double Et = E * H / (E + H), eps_y = sy / E;
+    double worst_loading = 0, worst_unloading = 0, worst_at = 0;
+    std::array<double, 2> last{0, 0};
+    int samples = 0;
+    while (sim.time() < t_load) {
+        sim.advance_one_step(sim.next_dt(t_load));
+        const auto [eps, tau] = last = measure();
+        if (eps < 0.3 * eps_y || std::abs(eps - eps_y) < 0.1 * eps_y) continue;  // the kink: its rounding
+        const double expected = eps <= eps_y ? E * eps : sy + Et * (eps - eps_y);
+        if (std::abs(tau - expected) > worst_loading * expected) worst_loading = std::abs(tau - expected) / expected, worst_at = eps;
+        ++samples;
+    }
+    const std::array<double, 2> peak = last;
+    state = sim.state();  // unloading: every velocity reversed
+    for (std::size_t i = 0; i < state.particles.size(); ++i) state.particles.v[i] *= -1, state.particles.C[i] *= -1;
+    sim.restore(state);
+    while (last[1] > 0 && sim.time() < 1.0) {
+        sim.advance_one_step(sim.next_dt(1.0));
+        const auto [eps, tau] = last = measure();
+        if (tau > 0) worst_unloading = std::max(worst_unloading, std::abs(tau - (peak[1] - E * (peak[0] - eps))) / peak[1]);
+    }
+    const double permanent = peak[0] - peak[1] / E;
+    INFO("peak: log strain " << peak[0] << ", tau " << peak[1] << " Pa (closed form " << sy + Et * (peak[0] - eps_y)
+                             << "); worst loading error " << worst_loading << " (at strain " << worst_at << "), unloading " << worst_unloading
+                             << " of the peak; at zero stress: strain " << last[0] << ", closed form " << permanent
+                             << "; " << samples << " loading samples");
+    CHECK(samples > 100);
+    CHECK(peak[0] > 3 * eps_y);  // the gauge's own strain: 0.11 (the ends, held at the grips, neck less)
+    CHECK(worst_loading < 0.03);
+    CHECK(worst_unloading < 0.03);
+    CHECK(last[1] <= 0);
+    CHECK(last[0] == Approx(permanent).epsilon(0.03));
+    CHECK(permanent > 0.5 * peak[0]);  // the plastic part stays: more than half of the peak strain
 }
