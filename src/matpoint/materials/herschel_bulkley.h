@@ -8,7 +8,7 @@
 /// form: |s| = sqrt(2) (tau_y + K (sqrt(2) |D_p|)^n), D_p the plastic rate of deformation, which
 /// the return mapping integrates implicitly over the step (no viscous limit on dt):
 ///   |s|_new = |s|_trial - 2 mu dt |D_p|(|s|_new),   dev(eps) <- dev(eps) |s|_new / |s|_trial,
-/// solved for |s|_new in [sqrt(2) tau_y, |s|_trial] (in closed form for n = 1, else by Newton's
+/// solved for |s|_new in [sqrt(2) tau_y, |s|_trial] (in closed form for n = 1, else by Halley's
 /// method, relaxed_norm). The volume (tr eps) stays elastic. No per-particle state: the
 /// elastic F_e is all the flow remembers.
 #include <algorithm>
@@ -65,25 +65,31 @@ struct HerschelBulkley {
     Mat<T, dim> kirchhoff(const Mat<T, dim>& F, T, const Mat<T, dim>&) const { return elastic.kirchhoff(F); }
 
     /// |s|_new of the header for a trial norm s_trial > sqrt(2) tau_y. In y = sqrt(2) |D_p| >= 0:
-    ///   h(y) = sqrt(2) K y^n + (k / sqrt(2)) y - (s_trial - sqrt(2) tau_y) = 0,  k = 2 mu dt,
-    /// increasing in y; |s|_new = s_trial - k y / sqrt(2). n = 1 in closed form; else Newton's method
-    /// from an upper bound of the root (each of the two terms alone reaching the right-hand side):
-    /// for n < 1 h is concave, so the first step lands left of the root and the iterates then rise
-    /// to it monotonically; for n > 1 (convex) they fall to it from the right. 4-8 steps.
+    ///   h(y) = a y^n + b y - c = 0,  a = sqrt(2) K, b = k / sqrt(2), c = s_trial - sqrt(2) tau_y,
+    /// k = 2 mu dt; h increases in y, and |s|_new = s_trial - k y / sqrt(2). n = 1 in closed form;
+    /// else Halley's method (cubic convergence: 2-4 steps, one pow each) inside the bracket
+    /// [0, y0], y0 = the smaller of the two one-term roots (an upper bound), bisecting where a step
+    /// would leave it. Stops once a step moves y by under sqrt(epsilon) y: the error left is of
+    /// the order of that step cubed.
     T relaxed_norm(T s_trial, T dt) const {
         const T r2 = T(std::sqrt(2.0));
-        const T excess = s_trial - r2 * yield_stress, k = T(2) * elastic.mu * dt;
-        if (flow_index == T(1)) return s_trial - k * excess / (r2 * (r2 * consistency + k / r2));
-        T y = std::min(excess * r2 / k, std::pow(excess / (r2 * consistency), T(1) / flow_index));
-        for (int it = 0; it < 60 && y > T(0); ++it) {
-            const T yn = std::pow(y, flow_index);
-            const T h = r2 * consistency * yn + k / r2 * y - excess;
-            const T slope = r2 * consistency * flow_index * yn / y + k / r2;
-            T next = y - h / slope;
-            if (!(next > T(0))) next = T(0.5) * y;  // keep y > 0 (the concave case's first step)
-            const bool done = std::abs(next - y) <= T(8) * std::numeric_limits<T>::epsilon() * y;
+        const T c = s_trial - r2 * yield_stress, k = T(2) * elastic.mu * dt;
+        const T a = r2 * consistency, b = k / r2, n = flow_index;
+        if (n == T(1)) return s_trial - k * c / (r2 * (a + b));
+        T lo = T(0), hi = std::min(c / b, std::pow(c / a, T(1) / n));
+        T y = hi;
+        const T tolerance = std::sqrt(std::numeric_limits<T>::epsilon());
+        for (int it = 0; it < 60; ++it) {
+            const T ayn = a * std::pow(y, n);
+            const T h = ayn + b * y - c;
+            if (h > T(0)) hi = y;
+            else lo = y;
+            const T d1 = n * ayn / y + b, d2 = n * (n - T(1)) * ayn / (y * y);
+            T next = y - T(2) * h * d1 / (T(2) * d1 * d1 - h * d2);
+            if (!(next > lo && next < hi)) next = T(0.5) * (lo + hi);
+            const bool done = std::abs(next - y) <= tolerance * y;
             y = next;
-            if (done) break;
+            if (done || h == T(0)) break;
         }
         return s_trial - k * y / r2;
     }
