@@ -120,7 +120,7 @@ Vtp read_vtp(const fs::path& p) {
 }
 
 template <int dim>
-ParticleSet<double, dim> moving_particles() {
+ParticleSet<double, dim> moving_particles(bool with_plastic) {
     ParticleSet<double, dim> p;
     Vec<double, dim> lo = Vec<double, dim>::Constant(0.1), hi = Vec<double, dim>::Constant(0.2);
     test::add_lattice<dim>(p, lo, hi, 0.025, 1000, 0, 1, [](const auto&) { return true; },
@@ -128,6 +128,10 @@ ParticleSet<double, dim> moving_particles() {
     test::add_lattice<dim>(p, lo + Vec<double, dim>::Constant(0.5), hi + Vec<double, dim>::Constant(0.5), 0.025, 800,
                            1, 0, [](const auto&) { return true; });
     for (std::size_t i = 0; i < p.size(); ++i) p.J[i] = 1 - 0.001 * double(i);
+    if (with_plastic) {  // a plastic model's state (snow's J_p, say)
+        p.plastic.resize(p.size());
+        for (std::size_t i = 0; i < p.size(); ++i) p.plastic[i] = 0.9 + 1e-4 * double(i);
+    }
     p.permute([&] {
         std::vector<std::uint32_t> perm(p.size());
         for (std::size_t i = 0; i < perm.size(); ++i) perm[i] = std::uint32_t((i * 7) % perm.size());
@@ -141,18 +145,23 @@ const char* scene_3d = R"({"dim": 3, "domain": {"min": [0, 0, 0], "max": [1, 1, 
              {"name": "cube", "material": {"name": "jelly", "model": "neo_hookean", "density": 800}}]})";
 
 template <int dim>
-void check_point_exports() {
-    const ParticleSet<double, dim> p = moving_particles<dim>();
-    const fs::path dir = fs::temp_directory_path() / ("matpoint_test_export_" + std::to_string(dim));
+void check_point_exports(bool with_plastic) {
+    const ParticleSet<double, dim> p = moving_particles<dim>(with_plastic);
+    const fs::path dir =
+        fs::temp_directory_path() / ("matpoint_test_export_" + std::to_string(dim) + (with_plastic ? "_plastic" : ""));
     const std::string h5 = test::write_cache<dim>(dir, {p, p}, scene_3d, {"water", "jelly"}, {"pool", "cube"});
     const CacheScene scene = read_cache_scene(dir.string());
     const FrameData f = read_frame(h5, 1);
+    REQUIRE(f.plastic.empty() == !with_plastic);
     write_ply(f, scene, (dir / "f.ply").string());
     write_vtp(f, scene, (dir / "f.vtp").string());
     write_pvd({{0.0, "a.vtp"}, {0.1, "f.vtp"}}, (dir / "s.pvd").string());
 
     const Ply ply = read_ply(dir / "f.ply");
-    REQUIRE(ply.names == std::vector<std::string>{"x", "y", "z", "vx", "vy", "vz", "mass", "J", "material", "body", "id"});
+    std::vector<std::string> names{"x", "y", "z", "vx", "vy", "vz", "mass", "J", "material", "body", "id"};
+    if (with_plastic) names.insert(names.begin() + 8, "plastic");
+    REQUIRE(ply.names == names);
+    const std::size_t k = with_plastic ? 9 : 8;  // the column of material
     REQUIRE(ply.rows.size() == f.n);
     const Vtp vtp = read_vtp(dir / "f.vtp");
     REQUIRE(vtp.points == f.n);
@@ -168,9 +177,13 @@ void check_point_exports() {
         }
         CHECK(r[6] == f.mass[i]);
         CHECK(r[7] == f.J[i]);
-        CHECK(r[8] == f.material[i]);
-        CHECK(r[9] == f.body[i]);
-        CHECK(r[10] == double(f.id[i]));
+        if (with_plastic) {
+            CHECK(r[8] == f.plastic[i]);
+            CHECK(vtp.arrays.at("plastic")[i] == f.plastic[i]);
+        }
+        CHECK(r[k] == f.material[i]);
+        CHECK(r[k + 1] == f.body[i]);
+        CHECK(r[k + 2] == double(f.id[i]));
         CHECK(vtp.arrays.at("mass")[i] == f.mass[i]);
         CHECK(vtp.arrays.at("J")[i] == f.J[i]);
         CHECK(vtp.arrays.at("material")[i] == f.material[i]);
@@ -193,9 +206,13 @@ double signed_volume(const TriangleMesh& m) {
 
 }  // namespace
 
-TEST_CASE("export: PLY and VTK files parse back to the cache's particles, bit for bit", "[io][export][2d][3d]") {
-    check_point_exports<2>();
-    check_point_exports<3>();
+TEST_CASE("export: PLY and VTK files parse back to the cache's particles, bit for bit, with the plastic state where "
+          "the cache has one",
+          "[io][export][2d][3d]") {
+    for (const bool with_plastic : {false, true}) {
+        check_point_exports<2>(with_plastic);
+        check_point_exports<3>(with_plastic);
+    }
 }
 
 TEST_CASE("export: the level set of a ball of fluid particles encloses the ball's volume", "[io][export][3d]") {

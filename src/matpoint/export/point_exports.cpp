@@ -56,15 +56,18 @@ void write_ply(const FrameData& f, const CacheScene& scene, const std::string& p
     h << "element vertex " << f.n << "\n"
       << "property double x\nproperty double y\nproperty double z\n"
       << "property double vx\nproperty double vy\nproperty double vz\n"
-      << "property double mass\nproperty double J\nproperty int material\nproperty int body\nproperty uint id\n"
+      << "property double mass\nproperty double J\n"
+      << (f.plastic.empty() ? "" : "property double plastic\n")
+      << "property int material\nproperty int body\nproperty uint id\n"
       << "end_header\n";
     std::vector<char> body;
-    body.reserve(f.n * (8 * 8 + 3 * 4));
+    body.reserve(f.n * (9 * 8 + 3 * 4));
     for (std::size_t i = 0; i < f.n; ++i) {
         for (int a = 0; a < 3; ++a) put(body, component(f.position, f, i, a));
         for (int a = 0; a < 3; ++a) put(body, component(f.velocity, f, i, a));
         put(body, f.mass[i]);
         put(body, f.J[i]);
+        if (!f.plastic.empty()) put(body, f.plastic[i]);
         put(body, std::int32_t(f.material[i]));
         put(body, std::int32_t(f.body.empty() ? f.material[i] : f.body[i]));
         put(body, std::uint32_t(f.id[i]));
@@ -98,6 +101,10 @@ void write_vtp(const FrameData& f, const CacheScene& scene, const std::string& p
     for (std::size_t i = 0; i < n; ++i) put(data, f.mass[i]);
     begin_array(arrays_point_data, "Float64", "J", 1, n * 8);
     for (std::size_t i = 0; i < n; ++i) put(data, f.J[i]);
+    if (!f.plastic.empty()) {  // the plastic models' state (io/particle_cache.h)
+        begin_array(arrays_point_data, "Float64", "plastic", 1, n * 8);
+        for (std::size_t i = 0; i < n; ++i) put(data, f.plastic[i]);
+    }
     begin_array(arrays_point_data, "Int32", "material", 1, n * 4);
     for (std::size_t i = 0; i < n; ++i) put(data, std::int32_t(f.material[i]));
     begin_array(arrays_point_data, "Int32", "body", 1, n * 4);

@@ -83,7 +83,15 @@ struct HenckyElasticity {
         eps[0] = T(0.5) * std::log(l1);
         eps[1] = std::log(J) - eps[0];
         const Vec<T, 2> trial = eps;
-        if (ret(eps)) F = of_b(std::exp(eps[0] - trial[0]), std::exp(eps[1] - trial[1])) * F;
+        if (ret(eps)) {
+            // g = exp(eps - trial); g2 = exp(d0 + d1) / g1, in series where the return kept the
+            // volume (d0 + d1 = 0 up to round-off: von Mises, Herschel-Bulkley, the cone's side):
+            // one exp instead of two (error s^4 / 24 < 1e-20 for |s| < 1e-5).
+            const T d0 = eps[0] - trial[0], s = d0 + (eps[1] - trial[1]);
+            const T g1 = std::exp(d0);
+            const T es = std::abs(s) < T(1e-5) ? T(1) + s * (T(1) + s * (T(0.5) + s * T(1.0 / 6.0))) : std::exp(s);
+            F = of_b(g1, es / g1) * F;
+        }
         if (tau) {
             const Vec<T, 2> t = principal_tau(eps);
             *tau = of_b(t[0], t[1]);
