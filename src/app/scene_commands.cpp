@@ -57,7 +57,6 @@ int validate_scene(const RunOptions& o) {
         [&](auto& s) {
             auto& sim = *s.sim;
             constexpr int dim = std::decay_t<decltype(sim)>::dimension;
-            using T = typename std::decay_t<decltype(sim)>::scalar;
             const auto& p = sim.particles();
             std::printf("%s: valid %dD scene \"%s\": %zu particles, %zu bodies, %zu colliders, dx = %s m\n",
                         o.scene.c_str(), dim, s.info.name.c_str(), p.size(), sim.bodies().size(),
@@ -74,13 +73,13 @@ int validate_scene(const RunOptions& o) {
                 std::printf("  material %-12s stable dt %s s (wave speed %s m/s)\n", m.name.c_str(),
                             format_number(m.stable_dt(sim.dx(), sim.solver().cfl)).c_str(),
                             format_number(m.wave_speed()).c_str());
-            const double particle_bytes = double(p.size()) * double(particle_bytes_per_particle<T, dim>(sim.stores_F(), sim.stores_C(), !sim.particles().plastic.empty(), !sim.particles().tau.empty()));
+            const double particle_bytes = double(p.size()) * double(sim.bytes_per_particle());
             const auto [grid_bytes, grid_text] = first_grid_size(sim);
             const double dt = sim.next_dt(s.info.end_time);
             std::printf("  memory about %s MiB (particles %s MiB = %zu bytes each, grid %s)\n",
                         format_number((particle_bytes + grid_bytes) / 1048576.0).c_str(),
                         format_number(particle_bytes / 1048576.0).c_str(),
-                        particle_bytes_per_particle<T, dim>(sim.stores_F(), sim.stores_C(), !sim.particles().plastic.empty(), !sim.particles().tau.empty()), grid_text.c_str());
+                        sim.bytes_per_particle(), grid_text.c_str());
             std::printf("  first dt %s s: about %s steps to t = %s s (more if the flow speeds up), %d frames\n",
                         format_number(dt).c_str(), format_number(std::ceil(s.info.end_time / dt)).c_str(),
                         format_number(s.info.end_time).c_str(),
@@ -156,7 +155,7 @@ int bench_scene(const RunOptions& o) {
             const double grid_bytes = double(nodes * grid_bytes_per_node<T, dim>() + sim.active_cells() * mac_bytes_per_cell<T, dim>());
             std::printf("  memory: particles %zu bytes each, grid %.0f bytes per particle (%zu nodes, %zu MAC cells); process "
                         "resident %.1f MiB (%.0f bytes per particle), peak %.1f MiB\n",
-                        particle_bytes_per_particle<T, dim>(sim.stores_F(), sim.stores_C(), !sim.particles().plastic.empty(), !sim.particles().tau.empty()), grid_bytes / n, nodes,
+                        sim.bytes_per_particle(), grid_bytes / n, nodes,
                         sim.active_cells(),
                         rss / 1048576.0, rss / n, double(ru.ru_maxrss) / 1024.0);
         },

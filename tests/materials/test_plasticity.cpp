@@ -7,6 +7,7 @@
 // 1998, sec. 1.4], snow's hardening [Stomakhin et al. 2013, eq. 3], the Bingham relaxation.
 #include <catch2/catch.hpp>
 
+#include <limits>
 #include <random>
 #include <string_view>
 
@@ -111,7 +112,7 @@ void check_return_map_2d(double tolerance) {
         return true;
     };
     std::mt19937 rng(11);
-    int apart = 0, close = 0;
+    int apart = 0, close = 0;  // cases through b's projectors and through the SVD
     for (int trial = 0; trial < 400; ++trial) {
         const double amplitude = std::pow(10.0, -double(trial % 10));  // 1 ... 1e-9
         const Mat<double, 2> F = (0.9 * test::random_rotation<2>(rng)) * test::random_deformation<2>(rng, 0.3 * amplitude);
@@ -126,10 +127,12 @@ void check_return_map_2d(double tolerance) {
         INFO("trial " << trial << ", singular values " << s.sigma.transpose());
         CHECK((Fe.template cast<double>() - F_expected).norm() <= tolerance);
         CHECK((tau.template cast<double>() - tau_expected).norm() <= tolerance * (2 * mu + lambda));
-        ++((s.sigma[0] - s.sigma[1]) / s.sigma[0] > 1e-3 ? apart : close);
+        // Which path ran: b's projectors where (l1 - l2) / l1 > sqrt(epsilon of T), else the SVD.
+        const double gap = std::abs(1 - (s.sigma[1] / s.sigma[0]) * (s.sigma[1] / s.sigma[0]));
+        ++(gap > 1.1 * std::sqrt(std::numeric_limits<T>::epsilon()) ? apart : close);
     }
     CHECK(apart > 100);
-    CHECK(close > 100);
+    CHECK(close > 50);
 }
 
 }  // namespace

@@ -82,6 +82,7 @@ struct HerschelBulkley {
         for (int it = 0; it < 60; ++it) {
             const T ayn = a * std::pow(y, n);
             const T h = ayn + b * y - c;
+            if (h == T(0)) break;  // the root itself (a step from it would bisect away)
             if (h > T(0)) hi = y;
             else lo = y;
             const T d1 = n * ayn / y + b, d2 = n * (n - T(1)) * ayn / (y * y);
@@ -89,7 +90,7 @@ struct HerschelBulkley {
             if (!(next > lo && next < hi)) next = T(0.5) * (lo + hi);
             const bool done = std::abs(next - y) <= tolerance * y;
             y = next;
-            if (done || h == T(0)) break;
+            if (done) break;
         }
         return s_trial - k * y / r2;
     }

@@ -170,6 +170,11 @@ public:
     /// Whether particles store the velocity gradient C (APIC, F's update or a viscous MPM fluid
     /// needs it) or only its trace; decided in start().
     bool stores_C() const { return m_stores_C; }
+    /// Bytes per particle of the arrays this run's particles carry (particle_bytes_per_particle).
+    std::size_t bytes_per_particle() const {
+        return particle_bytes_per_particle<T, dim>(m_stores_F, m_stores_C, !m_particles.plastic.empty(),
+                                                   !m_particles.tau.empty());
+    }
     /// Recomputes max |v_p| (after particles were changed from outside the step).
     void refresh_max_speed();
     /// The state to roll back to (retry after a blow-up) or to checkpoint, and back.
