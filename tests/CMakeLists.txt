@@ -5,9 +5,11 @@ add_executable(matpoint_tests
   main.cpp
   core/test_pcg.cpp
   core/test_svd.cpp
+  core/test_lanes.cpp
   kernels/test_bspline.cpp
   materials/test_models.cpp
   materials/test_plasticity.cpp
+  materials/test_lane_stress.cpp
   grid/test_mac_grid.cpp
   grid/test_sparse_grid.cpp
   particles/test_material_runs.cpp

@@ -193,8 +193,10 @@ int bench_scene(const RunOptions& o) {
                 print_distributed_bench(sim, o.steps, wall);
                 std::printf("  rank 0 below: its %zu particles, grid and stage times\n", sim.particles().size());
             }
-            std::printf("  ns per particle: sort %.1f, p2g (with stress) %.1f, grid update %.1f, g2p %.1f, particle update %.1f\n",
+            std::printf("  ns per particle: sort %.1f, p2g (with stress) %.1f, grid update %.1f, g2p %.1f, particle update %.1f",
                         t.sort * per, t.p2g * per, t.grid * per, t.g2p * per, t.particles * per);
+            if (t.g2p_update > 0) std::printf(", g2p + particle update (one pass) %.1f", t.g2p_update * per);
+            std::printf("\n");
             long pages = 0, resident = 0;
             if (FILE* f = std::fopen("/proc/self/statm", "r")) {
                 if (std::fscanf(f, "%ld %ld", &pages, &resident) != 2) resident = 0;

@@ -106,7 +106,7 @@ TEST_CASE("p2g/g2p: an APIC round trip keeps angular momentum to round-off", "[p
             for (std::size_t i = 0; i < g.node_count(); ++i)
                 g.velocity()[i] = g.mass()[i] > 0 ? Vec<double, dim>(g.velocity()[i] / g.mass()[i]) : Vec<double, dim>::Zero();
             grid = grid_totals(g, false);
-            grid_to_particles<Kernel>(g, MaterialMask{}, sim.plan(), sim.particles());
+            grid_to_particles<Kernel>(g, sim.materials(), MaterialMask{}, sim.plan(), sim.particles());
         });
         const Totals<double, dim> after = sim.totals();
         INFO("dim " << dim << " kernel " << int(kernel));

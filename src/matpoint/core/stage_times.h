@@ -10,7 +10,8 @@ struct StageTimes {
     double grid = 0;       ///< grid update (MAC: forces, viscosity, pressure, volume correction)
     double g2p = 0;
     double particles = 0;  ///< particle update (MAC: advection)
-    double total() const { return sort + p2g + grid + g2p + particles; }
+    double g2p_update = 0;  ///< G2P and the particle update fused in one pass (MPM steps)
+    double total() const { return sort + p2g + grid + g2p + particles + g2p_update; }
 };
 
 /// Adds the seconds from its construction to its destruction to `into`.

@@ -6,11 +6,13 @@
 ///   FLIP: v_p = r (v_p + sum_i w_ip (v_i - v_i^old)) + (1 - r) v_PIC,  r = flip_ratio
 ///   APIC: v_p = v_PIC, and C_p is the affine matrix carried to the next P2G [Jiang et al. 2015]
 /// For quadratic/cubic B-splines C_p = D^-1 sum_i w_ip v_i (x_i - x_p)^T = B_p D_p^-1.
+#include <algorithm>
 #include <array>
 #include <utility>
 
 #include <tbb/parallel_for.h>
 
+#include "matpoint/core/lanes.h"
 #include "matpoint/core/pack4.h"
 #include "matpoint/grid/sparse_grid.h"
 #include "matpoint/kernels/bspline.h"
@@ -128,12 +130,26 @@ template <class Kernel, bool Flip, class T, int dim>
 
 }  // namespace g2p_detail
 
+/// What runs on each particle right after its G2P: nothing here; the MPM solver passes its
+/// particle update (particle_update/update_particles.h), so that the two stages run as one pass.
+struct NoUpdate {
+    struct Run {
+        void operator()(std::uint32_t) {}
+        void finish() {}
+    };
+    template <class Model, class Material>
+    Run run(std::size_t, const Model&, const Material&) {
+        return {};
+    }
+};
+
 /// Flip: the FLIP blend (compile-time, so that the node loop carries no flag). Path: the packed
-/// stencil sums (B-splines), or the per-node reference. Only the particles of the materials in
-/// `mpm` are gathered to.
-template <class Kernel, bool Flip, TransferPath Path, class T, int dim>
-void grid_to_particles(const SparseGrid<T, dim>& grid, const MaterialMask& mpm, const StepPlan<T, dim>& plan,
-                       ParticleSet<T, dim>& p) {
+/// stencil sums (B-splines), stencils a batch of particles at a time (core/lanes.h), or the
+/// per-node reference. Only the particles of the materials in `mpm` are gathered to, run by
+/// material run; then(pb, model, material) gives the update each particle gets right after.
+template <class Kernel, bool Flip, TransferPath Path, class T, int dim, class Then>
+void grid_to_particles(const SparseGrid<T, dim>& grid, const std::vector<Material<T, dim>>& materials, const MaterialMask& mpm,
+                       const StepPlan<T, dim>& plan, ParticleSet<T, dim>& p, Then& then) {
     const T r = plan.flip_ratio;
     const auto& v = grid.velocity();
     const auto& v_old = grid.old_velocity();
@@ -148,6 +164,18 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const MaterialMask& mpm, 
         else
             return pack<T, dim>(u);
     };
+    auto gather = [&](std::size_t pb, const Stencil<Kernel, T, dim>& s, int base, std::uint32_t i, const P4* wv, const P4* wdv)
+        __attribute__((always_inline)) {
+        Vec<T, dim> v_pic, dv = Vec<T, dim>::Zero();
+        if constexpr (Kernel::mls && Path == TransferPath::packed)
+            g2p_detail::gather_packed<Kernel, Flip>(s, base, wv, wdv, scale, with_C, p, i, v_pic, dv);
+        else
+            g2p_detail::gather_reference<Kernel, Flip>(grid, pb, s, wv, wdv, p, i, v_pic, dv);
+        if constexpr (Flip)
+            p.v[i] = r * (p.v[i] + dv) + (T(1) - r) * v_pic;
+        else
+            p.v[i] = v_pic;
+    };
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks.size()), [&](const tbb::blocked_range<std::size_t>& range) {
         // The block's window of node velocities (and their change, for FLIP), gathered once.
         std::array<P4, WS> wv;
@@ -157,20 +185,32 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const MaterialMask& mpm, 
                 wv[l] = node_pack(v[n]);
                 if constexpr (Flip) wdv[l] = pack<T, dim>(Vec<T, dim>(v[n] - v_old[n]));
             });
-            for (std::uint32_t i = blocks[pb].begin; i < blocks[pb].end; ++i) {
-                if (!mpm.contains(p.material[i])) continue;  // another solver's particle
-                const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
-                Vec<T, dim> v_pic, dv = Vec<T, dim>::Zero();
-                if constexpr (Kernel::mls && Path == TransferPath::packed)
-                    g2p_detail::gather_packed<Kernel, Flip>(s, grid.window_index(pb, s), wv.data(), wdv.data(), scale, with_C,
-                                                            p, i, v_pic, dv);
-                else
-                    g2p_detail::gather_reference<Kernel, Flip>(grid, pb, s, wv.data(), wdv.data(), p, i, v_pic, dv);
-                if constexpr (Flip)
-                    p.v[i] = r * (p.v[i] + dv) + (T(1) - r) * v_pic;
-                else
-                    p.v[i] = v_pic;
-            }
+            for_each_material_run(p, materials, mpm, blocks[pb].begin, blocks[pb].end,
+                                  [&](const auto& model, const Material<T, dim>& material, std::uint32_t i0, std::uint32_t i1) {
+                auto update = then.run(pb, model, material);
+                if constexpr (Kernel::mls && Path == TransferPath::packed) {
+                    constexpr std::uint32_t L = lane_count<T>;
+                    for (std::uint32_t g = i0; g < i1; g += L) {
+                        const int n = int(std::min(L, i1 - g));
+                        const LaneVec<T, dim> x = load_lanes<T, dim>(p.x.data(), [&](int k) { return g + std::uint32_t(k < n ? k : n - 1); });
+                        LaneVec<T, dim> xg;
+                        for (int a = 0; a < dim; ++a) xg[a] = (x[a] - grid.origin()[a]) * grid.inv_dx();
+                        const StencilLanes<Kernel, T, dim> batch(xg);
+                        const LaneMask<T> base = grid.window_index(pb, batch);
+                        for (int k = 0; k < n; ++k) {
+                            gather(pb, batch.stencil(k), int(base[k]), g + std::uint32_t(k), wv.data(), wdv.data());
+                            update(g + std::uint32_t(k));
+                        }
+                    }
+                } else {
+                    for (std::uint32_t i = i0; i < i1; ++i) {
+                        const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
+                        gather(pb, s, grid.window_index(pb, s), i, wv.data(), wdv.data());
+                        update(i);
+                    }
+                }
+                update.finish();
+            });
         }
     });
 }
@@ -179,14 +219,15 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const MaterialMask& mpm, 
 
 namespace matpoint {
 
-/// G2P to the particles of the materials in `mpm` from the grid of this step.
-template <class Kernel, TransferPath Path = TransferPath::packed, class T, int dim>
-void grid_to_particles(const SparseGrid<T, dim>& grid, const MaterialMask& mpm, const StepPlan<T, dim>& plan,
-                       ParticleSet<T, dim>& p) {
+/// G2P to the particles of the materials in `mpm` from the grid of this step; then: the update
+/// each particle gets right after (NoUpdate: none).
+template <class Kernel, TransferPath Path = TransferPath::packed, class T, int dim, class Then = NoUpdate>
+void grid_to_particles(const SparseGrid<T, dim>& grid, const std::vector<Material<T, dim>>& materials, const MaterialMask& mpm,
+                       const StepPlan<T, dim>& plan, ParticleSet<T, dim>& p, Then&& then = Then{}) {
     if (plan.transfer == Transfer::flip)
-        grid_to_particles<Kernel, true, Path>(grid, mpm, plan, p);
+        grid_to_particles<Kernel, true, Path>(grid, materials, mpm, plan, p, then);
     else
-        grid_to_particles<Kernel, false, Path>(grid, mpm, plan, p);
+        grid_to_particles<Kernel, false, Path>(grid, materials, mpm, plan, p, then);
 }
 
 }  // namespace matpoint

@@ -195,6 +195,16 @@ public:
         return base;
     }
 
+    /// window_index for each lane of a batch's stencils (core/lanes.h).
+    template <class Kernel>
+    LaneMask<T> window_index(std::size_t pb, const StencilLanes<Kernel, T, dim>& s) const {
+        constexpr int W = window_width<Kernel>();
+        const IVec<dim>& b = m_particle_block_coords[pb];
+        LaneMask<T> base{};
+        for (int a = dim - 1; a >= 0; --a) base = base * W + (s.base[a] - (b[a] << block_shift));
+        return base;
+    }
+
     /// Visits the support^dim nodes of stencil s of a particle of particle block pb in the
     /// block's window: f(window index, w_ip, (x_i - x_p) / dx, stencil offset o).
     template <class Kernel, class F>

@@ -13,6 +13,7 @@
 #include <array>
 #include <cmath>
 
+#include "matpoint/core/lanes.h"
 #include "matpoint/core/settings.h"
 #include "matpoint/core/types.h"
 
@@ -24,6 +25,13 @@ template <class T>
 inline int floor_to_int(T x) {
     const int i = static_cast<int>(x);
     return i - (x < T(i));
+}
+
+/// floor_to_int for every lane (as integers of T's width).
+template <class T>
+[[gnu::always_inline]] inline LaneMask<T> floor_to_int(Lanes<T> x) {
+    const LaneMask<T> i = __builtin_convertvector(x, LaneMask<T>);
+    return i + (x < __builtin_convertvector(i, Lanes<T>));  // the mask is -1 where true
 }
 
 /// Multi-linear (tent) kernel, support 2.
@@ -74,6 +82,16 @@ struct QuadraticKernel {
         dw = {-a, T(-2) * b, c};
         return base;
     }
+    /// weights() for a batch of particles (core/lanes.h), the same operations lane by lane.
+    template <class T>
+    [[gnu::always_inline]] static LaneMask<T> weights(Lanes<T> x, std::array<Lanes<T>, 3>& w, std::array<Lanes<T>, 3>& dw) {
+        const LaneMask<T> base = floor_to_int<T>(x - T(0.5));
+        const Lanes<T> fx = x - __builtin_convertvector(base, Lanes<T>);
+        const Lanes<T> a = T(1.5) - fx, b = fx - T(1), c = fx - T(0.5);
+        w = {T(0.5) * a * a, T(0.75) - b * b, T(0.5) * c * c};
+        dw = {-a, T(-2) * b, c};
+        return base;
+    }
     /// F(s) = the integral of N from -infinity to s [cells].
     static double cdf(double s) {
         if (s > 0) return 1.0 - cdf(-s);
@@ -107,6 +125,18 @@ struct CubicKernel {
               T(0.5) * e3 * e3};
         return base;
     }
+    /// weights() for a batch of particles (core/lanes.h), the same operations lane by lane.
+    template <class T>
+    [[gnu::always_inline]] static LaneMask<T> weights(Lanes<T> x, std::array<Lanes<T>, 4>& w, std::array<Lanes<T>, 4>& dw) {
+        const LaneMask<T> base = floor_to_int<T>(x - T(1));
+        const Lanes<T> fx = x - __builtin_convertvector(base, Lanes<T>);
+        const Lanes<T> d0 = fx, d1 = fx - T(1), d2 = T(2) - fx, d3 = T(3) - fx;
+        const Lanes<T> e0 = T(2) - d0, e3 = T(2) - d3;
+        w = {e0 * e0 * e0 / T(6), T(0.5) * d1 * d1 * d1 - d1 * d1 + T(2) / T(3),
+             T(0.5) * d2 * d2 * d2 - d2 * d2 + T(2) / T(3), e3 * e3 * e3 / T(6)};
+        dw = {T(-0.5) * e0 * e0, T(1.5) * d1 * d1 - T(2) * d1, T(-1.5) * d2 * d2 + T(2) * d2, T(0.5) * e3 * e3};
+        return base;
+    }
     /// F(s) = the integral of N from -infinity to s [cells].
     static double cdf(double s) {
         if (s > 0) return 1.0 - cdf(-s);
@@ -126,6 +156,7 @@ struct Stencil {
     std::array<std::array<T, S>, dim> dw;
     Vec<T, dim> frac;  ///< x_p - x_base in grid units
 
+    Stencil() = default;
     /// xg: particle position in grid units.
     explicit Stencil(const Vec<T, dim>& xg) {
         for (int a = 0; a < dim; ++a) {
@@ -165,6 +196,40 @@ struct Stencil {
 
     /// (x_i - x_p) / dx for stencil offset o.
     Vec<T, dim> offset(const IVec<dim>& o) const { return o.template cast<T>() - frac; }
+};
+
+/// The stencils of a batch of particles (core/lanes.h): Stencil's members with a lane per
+/// particle, computed by the same operations; stencil(k) is particle k's Stencil. The B-spline
+/// transfers compute their stencils this way, a batch at a time.
+template <class Kernel, class T, int dim>
+struct StencilLanes {
+    static constexpr int S = Kernel::support;
+    std::array<LaneMask<T>, dim> base;
+    std::array<std::array<Lanes<T>, S>, dim> w;
+    std::array<std::array<Lanes<T>, S>, dim> dw;
+    std::array<Lanes<T>, dim> frac;
+
+    /// xg: the batch's positions in grid units.
+    [[gnu::always_inline]] explicit StencilLanes(const LaneVec<T, dim>& xg) {
+        for (int a = 0; a < dim; ++a) {
+            base[a] = Kernel::template weights<T>(xg[a], w[a], dw[a]);
+            frac[a] = xg[a] - __builtin_convertvector(base[a], Lanes<T>);
+        }
+    }
+
+    /// Particle k's stencil.
+    [[gnu::always_inline]] Stencil<Kernel, T, dim> stencil(int k) const {
+        Stencil<Kernel, T, dim> s;
+        for (int a = 0; a < dim; ++a) {
+            s.base[a] = int(base[a][k]);
+            for (int c = 0; c < S; ++c) {
+                s.w[a][c] = w[a][c][k];
+                s.dw[a][c] = dw[a][c][k];
+            }
+            s.frac[a] = frac[a][k];
+        }
+        return s;
+    }
 };
 
 /// Visit every offset of a support^dim stencil (compile-time dimension, small loops unrolled).

@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "matpoint/core/json_reader.h"
+#include "matpoint/core/lanes.h"
 #include "matpoint/core/polar.h"
 #include "matpoint/core/types.h"
 #include "matpoint/materials/elastic_parameters.h"
@@ -39,6 +40,30 @@ struct FixedCorotated {
     Mat<T, dim> kirchhoff(const Mat<T, dim>& F, T J, const Mat<T, dim>&) const {
         Mat<T, dim> tau = T(2) * mu * (F - closest_rotation<T, dim>(F)) * F.transpose();
         tau.diagonal().array() += lambda * (J - T(1)) * J;
+        return tau;
+    }
+    /// kirchhoff() for a batch of particles (core/lanes.h). 2D: the closed-form rotation of
+    /// closest_rotation lane by lane. 3D has no lane-batched SVD yet: the caller's per-particle
+    /// fallback (materials/lane_stress.h) calls kirchhoff().
+    LaneMat<T, dim> kirchhoff_lanes(const LaneMat<T, dim>& F, Lanes<T> J, const LaneMat<T, dim>&) const
+        requires(dim == 2)
+    {
+        const Lanes<T> x = F(0, 0) + F(1, 1), y = F(1, 0) - F(0, 1);
+        const Lanes<T> r2 = x * x + y * y;
+        const LaneMask<T> zero = r2 == T(0);
+        const Lanes<T> inv_r = T(1) / lanes_sqrt<T>(zero ? broadcast<T>(T(1)) : r2);
+        const Lanes<T> c = zero ? broadcast<T>(T(1)) : x * inv_r, s = zero ? Lanes<T>{} : y * inv_r;
+        LaneMat<T, 2> D;  // 2 mu (F - R)
+        D(0, 0) = T(2) * mu * (F(0, 0) - c);
+        D(0, 1) = T(2) * mu * (F(0, 1) + s);
+        D(1, 0) = T(2) * mu * (F(1, 0) - s);
+        D(1, 1) = T(2) * mu * (F(1, 1) - c);
+        LaneMat<T, 2> tau;
+        for (int r = 0; r < 2; ++r)
+            for (int k = 0; k < 2; ++k) tau(r, k) = D(r, 0) * F(k, 0) + D(r, 1) * F(k, 1);
+        const Lanes<T> diagonal = lambda * (J - T(1)) * J;
+        tau(0, 0) += diagonal;
+        tau(1, 1) += diagonal;
         return tau;
     }
     T small_strain_lambda() const { return lambda; }

@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "matpoint/core/json_reader.h"
+#include "matpoint/core/lanes.h"
 #include "matpoint/core/types.h"
 #include "matpoint/materials/elastic_parameters.h"
 
@@ -37,6 +38,20 @@ struct NeoHookean {
     Mat<T, dim> kirchhoff(const Mat<T, dim>& F, T J, const Mat<T, dim>&) const {
         Mat<T, dim> tau = mu * (F * F.transpose());
         tau.diagonal().array() += lambda * std::log(J) - mu;
+        return tau;
+    }
+    /// kirchhoff() for a batch of particles (core/lanes.h): the same sums lane by lane, log J by
+    /// lanes_log (within 2 ulp of std::log).
+    LaneMat<T, dim> kirchhoff_lanes(const LaneMat<T, dim>& F, Lanes<T> J, const LaneMat<T, dim>&) const {
+        LaneMat<T, dim> tau;
+        for (int r = 0; r < dim; ++r)
+            for (int c = r; c < dim; ++c) {
+                Lanes<T> sum = F(r, 0) * F(c, 0);
+                for (int k = 1; k < dim; ++k) sum += F(r, k) * F(c, k);
+                tau(r, c) = tau(c, r) = mu * sum;
+            }
+        const Lanes<T> diagonal = lambda * lanes_log<T>(J) - mu;
+        for (int r = 0; r < dim; ++r) tau(r, r) += diagonal;
         return tau;
     }
     /// Small-strain limit: linear elasticity with these Lame parameters.

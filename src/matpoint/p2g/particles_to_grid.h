@@ -9,6 +9,7 @@
 /// tau = P F^T is the Kirchhoff stress [Pa]. For FLIP the force-free momentum goes to the old
 /// velocity array as well. The scatter runs block colour by block colour (sparse_grid.h): race-free
 /// without atomics, and bitwise identical for any thread count.
+#include <algorithm>
 #include <array>
 #include <variant>
 #include <vector>
@@ -16,12 +17,14 @@
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
+#include "matpoint/core/lanes.h"
 #include "matpoint/core/pack4.h"
 #include "matpoint/distributed/decomposition.h"
 #include "matpoint/distributed/window_parts.h"
 #include "matpoint/grid/sparse_grid.h"
 #include "matpoint/kernels/bspline.h"
 #include "matpoint/core/settings.h"
+#include "matpoint/materials/lane_stress.h"
 #include "matpoint/materials/material.h"
 #include "matpoint/particles/material_runs.h"
 #include "matpoint/particles/particle_set.h"
@@ -31,40 +34,105 @@ namespace matpoint {
 namespace p2g_detail {
 
 /// Separable over the rows of the stencil (x fastest): with integer offsets o the node's (affine
-/// momentum, m) is A + (Q o, 0), A = (m v - Q frac, m), stepped by Q's columns, Q = (APIC m C + the
-/// MLS force term) dx. Q's columns are built as packs from scalars: an Eigen Q is written to the
-/// stack element by element and read back as a vector, which stalls on store forwarding (a
-/// quarter of this loop's time, measured). One particle: its stencil s, m, m v, the APIC affine
-/// matrix Cp with q_apic = m dx (0 without APIC: the affine part acts on (x_i - x_p) / dx), and
-/// stress = -dt V0 tau [N m s], computed once per particle and never stored. (Plain arguments:
-/// gathered into a struct of references, the matrices went through memory, 6-10% of the 3D P2G.)
+/// momentum, m) is A + (Q o, 0), A = (m v - Q frac, m), stepped by Q's columns q, Q = (APIC m C +
+/// the MLS force term) dx. One particle k of a batch: its stencil s (lane k), q and A as packs,
+/// its window index `base`, and (FLIP) the force-free momentum old_value.
 template <class Kernel, bool KeepOld, class T, int dim>
-[[gnu::always_inline]] inline void scatter_packed(const Stencil<Kernel, T, dim>& s, T mp, const Vec<T, dim>& mvp,
-                                                  const Mat<T, dim>& Cp, const Mat<T, dim>& stress, T q_apic, int base,
-                                                  T inv_dx, Pack4<T>* node, Pack4<T>* old) {
+[[gnu::always_inline]] inline void scatter_rows(const StencilLanes<Kernel, T, dim>& s, int k, const std::array<Pack4<T>, dim>& q,
+                                                Pack4<T> A, Pack4<T> old_value, int base, Pack4<T>* node, Pack4<T>* old) {
     constexpr int S = Kernel::support, W = window_width<Kernel>();
-    using P4 = Pack4<T>;
-    const P4 old_value = KeepOld ? pack<T, dim>(mvp) : P4{};
-    const T q_force = T(Kernel::inertia_inverse) * inv_dx;
-    std::array<P4, dim> q;
-    P4 A = pack<T, dim>(mvp, mp);
-    for (int c = 0; c < dim; ++c) {
-        q[c] = q_apic * column_pack<T, dim>(Cp, c) + q_force * column_pack<T, dim>(stress, c);
-        A += (-s.frac[c]) * q[c];
-    }
-    auto row = [&](int l, T wr, P4 value) {
+    auto row = [&](int l, T wr, Pack4<T> value) {
         for (int c = 0; c < S; ++c) {
-            const T w = s.w[0][c] * wr;
+            const T w = s.w[0][c][k] * wr;
             node[l + c] += w * value;
             if constexpr (KeepOld) old[l + c] += w * old_value;
             value += q[0];
         }
     };
     if constexpr (dim == 2) {
-        for (int j = 0; j < S; ++j) row(base + j * W, s.w[1][j], A + T(j) * q[1]);
+        for (int j = 0; j < S; ++j) row(base + j * W, s.w[1][j][k], A + T(j) * q[1]);
     } else {
-        for (int k = 0; k < S; ++k)
-            for (int j = 0; j < S; ++j) row(base + (k * W + j) * W, s.w[1][j] * s.w[2][k], A + T(j) * q[1] + T(k) * q[2]);
+        for (int k2 = 0; k2 < S; ++k2)
+            for (int j = 0; j < S; ++j)
+                row(base + (k2 * W + j) * W, s.w[1][j][k] * s.w[2][k2][k], A + T(j) * q[1] + T(k2) * q[2]);
+    }
+}
+
+/// The stress of a batch, stress = -dt V0 tau [N m s] with V0 = m / rho (dt_over_rho = dt / rho),
+/// from the model's batched Kirchhoff stress (materials/lane_stress.h), the kept stress of the
+/// return mappings, or per particle where the model reads its plastic state.
+template <class Model, class T, int dim, class At>
+[[gnu::always_inline]] inline LaneMat<T, dim> batch_stress(const Model& model, const ParticleSet<T, dim>& p, At& at, Lanes<T> mp,
+                                                           const LaneMat<T, dim>& Cp, T dt_over_rho) {
+    LaneMat<T, dim> tau;
+    if constexpr (keeps_stress<Model>()) {  // left by the return mapping (plasticity.h)
+        tau = load_lanes<T, dim>(p.tau.data(), at);
+    } else if constexpr (keeps_plastic_state<Model>()) {  // hardening reads the plastic state
+        constexpr int L = lane_count<T>;
+        Mat<T, dim> t[L];
+        for (int k = 0; k < L; ++k) t[k] = model.kirchhoff(p.F[at(k)], p.J[at(k)], lane(Cp, k), p.plastic[at(k)]);
+        for (int a = 0; a < dim; ++a)
+            for (int b = 0; b < dim; ++b) tau(a, b) = lanes_from<T>([&](int k) { return t[k](a, b); });
+    } else if constexpr (Model::uses_F) {
+        tau = kirchhoff_lanes<T, dim>(model, load_lanes<T, dim>(p.F.data(), at), load_lanes<T>(p.J.data(), at), Cp);
+    } else {  // fluids: J only (F may not be stored at all)
+        LaneMat<T, dim> I{};
+        for (int a = 0; a < dim; ++a) I(a, a) = broadcast<T>(T(1));
+        tau = kirchhoff_lanes<T, dim>(model, I, load_lanes<T>(p.J.data(), at), Cp);
+    }
+    const Lanes<T> scale = (-dt_over_rho) * mp;
+    for (int a = 0; a < dim; ++a)
+        for (int b = 0; b < dim; ++b) tau(a, b) = scale * tau(a, b);
+    return tau;
+}
+
+/// The packed scatter of the n <= L particles g .. g + n - 1 of particle block pb (one material
+/// run) into the block's window: stencils, stresses and the affine matrices Q of the batch in
+/// lanes (core/lanes.h), then each particle's rows. q_apic: m dx with APIC, else 0 (PIC and FLIP
+/// scatter no affine momentum; C then only enters the stress). The same operations as the
+/// reference path's per-node sums, in another order (tests/p2g/test_transfer_paths.cpp).
+template <class Kernel, bool KeepOld, class T, int dim, class Model>
+[[gnu::always_inline]] inline void scatter_batch(const ParticleSet<T, dim>& p, const Model& model, T dt_over_rho, std::uint32_t g,
+                                                 int n, const SparseGrid<T, dim>& grid, std::size_t pb, bool apic, bool with_C,
+                                                 Pack4<T>* node, Pack4<T>* old) {
+    using P4 = Pack4<T>;
+    auto at = [&](int k) { return std::size_t(g) + std::size_t(k < n ? k : n - 1); };
+    const LaneVec<T, dim> x = load_lanes<T, dim>(p.x.data(), at), v = load_lanes<T, dim>(p.v.data(), at);
+    LaneVec<T, dim> xg;
+    for (int a = 0; a < dim; ++a) xg[a] = (x[a] - grid.origin()[a]) * grid.inv_dx();
+    const StencilLanes<Kernel, T, dim> s(xg);
+    const LaneMask<T> base = grid.window_index(pb, s);
+    const Lanes<T> mp = load_lanes<T>(p.m.data(), at);
+    // C is stored where APIC, F or a viscous stress needs it (else zero here: an inviscid
+    // fluid's stress ignores it).
+    LaneMat<T, dim> Cp{};
+    if (with_C) Cp = load_lanes<T, dim>(p.C.data(), at);
+    const LaneMat<T, dim> stress = batch_stress(model, p, at, mp, Cp, dt_over_rho);
+    const Lanes<T> q_apic = apic ? mp * grid.dx() : Lanes<T>{};
+    const T q_force = T(Kernel::inertia_inverse) * grid.inv_dx();
+    LaneMat<T, dim> Q;
+    LaneVec<T, dim> mv, A;
+    for (int r = 0; r < dim; ++r) {
+        mv[r] = mp * v[r];
+        A[r] = mv[r];
+        for (int c = 0; c < dim; ++c) {
+            Q(r, c) = q_apic * Cp(r, c) + q_force * stress(r, c);
+            A[r] += (-s.frac[c]) * Q(r, c);
+        }
+    }
+    for (int k = 0; k < n; ++k) {
+        std::array<P4, dim> q;
+        P4 Ak, old_value{};
+        if constexpr (dim == 2) {
+            for (int c = 0; c < 2; ++c) q[c] = P4{Q(0, c)[k], Q(1, c)[k], T(0), T(0)};
+            Ak = P4{A[0][k], A[1][k], mp[k], T(0)};
+            if constexpr (KeepOld) old_value = P4{mv[0][k], mv[1][k], T(0), T(0)};
+        } else {
+            for (int c = 0; c < 3; ++c) q[c] = P4{Q(0, c)[k], Q(1, c)[k], Q(2, c)[k], T(0)};
+            Ak = P4{A[0][k], A[1][k], A[2][k], mp[k]};
+            if constexpr (KeepOld) old_value = P4{mv[0][k], mv[1][k], mv[2][k], T(0)};
+        }
+        scatter_rows<Kernel, KeepOld, T, dim>(s, k, q, Ak, old_value, int(base[k]), node, old);
     }
 }
 
@@ -83,6 +151,29 @@ template <class Kernel, bool KeepOld, class T, int dim>
         node[l] += pack<T, dim>(dmv, w * mp);
         if constexpr (KeepOld) old[l] += w * old_value;
     });
+}
+
+/// The reference path's scatter of particle i of particle block pb (the arguments as for
+/// scatter_batch): its stencil, stress and affine momentum per particle, then per node.
+template <class Kernel, bool KeepOld, class T, int dim, class Model>
+[[gnu::always_inline]] inline void scatter_one(const ParticleSet<T, dim>& p, const Model& model, T dt_over_rho, std::uint32_t i,
+                                               const SparseGrid<T, dim>& grid,
+                 std::size_t pb, bool apic, bool with_C, Pack4<T>* node, Pack4<T>* old) {
+    const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
+    const T mp = p.m[i];
+    const Mat<T, dim> Cp = with_C ? p.C[i] : Mat<T, dim>::Zero();
+    Mat<T, dim> stress;
+    if constexpr (keeps_stress<Model>())
+        stress = (-dt_over_rho * mp) * p.tau[i];
+    else if constexpr (keeps_plastic_state<Model>())
+        stress = (-dt_over_rho * mp) * model.kirchhoff(p.F[i], p.J[i], Cp, p.plastic[i]);
+    else if constexpr (Model::uses_F)
+        stress = (-dt_over_rho * mp) * model.kirchhoff(p.F[i], p.J[i], Cp);
+    else
+        stress = (-dt_over_rho * mp) * model.kirchhoff(Mat<T, dim>::Identity(), p.J[i], Cp);
+    const Vec<T, dim> mvp = mp * p.v[i];
+    const T q_apic = apic ? mp * grid.dx() : T(0);
+    scatter_reference<Kernel, KeepOld>(s, mp, mvp, Cp, stress, q_apic, grid, pb, node, old);
 }
 
 /// The distributed scatter (distributed/decomposition.h): the windows of the particle blocks
@@ -131,7 +222,6 @@ template <class Kernel, bool KeepOld, TransferPath Path, class T, int dim>
 void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<T, dim>>& materials,
                        const MaterialMask& mpm, const StepPlan<T, dim>& plan, T dt, SparseGrid<T, dim>& grid,
                        Decomposition<T, dim>* halo) {
-    const T dx = grid.dx(), inv_dx = grid.inv_dx();
     const bool apic = plan.transfer == Transfer::apic;
     const bool with_C = p.stores_C();
     auto& mass = grid.mass();
@@ -157,31 +247,16 @@ void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<
         for_each_material_run(p, materials, mpm, blocks[pb].begin, blocks[pb].end,
                               [&](const auto& model, const Material<T, dim>& material, std::uint32_t i0, std::uint32_t i1) {
             const T dt_over_rho = dt / material.density;  // V0 = m / rho
-            for (std::uint32_t i = i0; i < i1; ++i) {
-                const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
-                const T mp = p.m[i];
-                // C is stored where APIC, F or a viscous stress needs it (else zero here: PIC/FLIP
-                // scatter no affine momentum, and an inviscid fluid's stress ignores it).
-                const Mat<T, dim> Cp = with_C ? p.C[i] : Mat<T, dim>::Zero();
-                Mat<T, dim> stress;
-                using Model = std::decay_t<decltype(model)>;
-                if constexpr (keeps_stress<Model>())  // left by the return mapping (plasticity.h)
-                    stress = (-dt_over_rho * mp) * p.tau[i];
-                else if constexpr (keeps_plastic_state<Model>())  // hardening reads the plastic state
-                    stress = (-dt_over_rho * mp) * model.kirchhoff(p.F[i], p.J[i], Cp, p.plastic[i]);
-                else if constexpr (Model::uses_F)
-                    stress = (-dt_over_rho * mp) * model.kirchhoff(p.F[i], p.J[i], Cp);
-                else  // fluids: J only (F may not be stored at all)
-                    stress = (-dt_over_rho * mp) * model.kirchhoff(Mat<T, dim>::Identity(), p.J[i], Cp);
-                const Vec<T, dim> mvp = mp * p.v[i];
-                const T q_apic = apic ? mp * dx : T(0);
-                if constexpr (Kernel::mls && Path == TransferPath::packed)
-                    p2g_detail::scatter_packed<Kernel, KeepOld>(s, mp, mvp, Cp, stress, q_apic, grid.window_index(pb, s),
-                                                               inv_dx, win.node.data(), win.old.data());
-                else
-                    p2g_detail::scatter_reference<Kernel, KeepOld>(s, mp, mvp, Cp, stress, q_apic, grid, pb, win.node.data(),
-                                                                   win.old.data());
+            if constexpr (Kernel::mls && Path == TransferPath::packed) {
+                constexpr std::uint32_t L = lane_count<T>;
+                for (std::uint32_t g = i0; g < i1; g += L)
+                    p2g_detail::scatter_batch<Kernel, KeepOld>(p, model, dt_over_rho, g, int(std::min(L, i1 - g)), grid, pb, apic,
+                                                               with_C, win.node.data(), win.old.data());
+                return;
             }
+            for (std::uint32_t i = i0; i < i1; ++i)
+                p2g_detail::scatter_one<Kernel, KeepOld>(p, model, dt_over_rho, i, grid, pb, apic, with_C, win.node.data(),
+                                                         win.old.data());
         });
     };
     auto add_window = [&](std::size_t pb, const Window& win) __attribute__((always_inline)) {

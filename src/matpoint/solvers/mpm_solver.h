@@ -48,8 +48,7 @@ public:
     ParticleCheck step(StepContext<T, dim>& c, T dt) {
         transfer_to_grid(c, dt);                 // (1)
         const double work = update_grid(c, dt);  // (2)
-        transfer_to_particles(c);                // (3)
-        ParticleCheck check = update_particles(c, dt);  // (4)
+        ParticleCheck check = transfer_and_update(c, dt);  // (3) and (4) in one pass
         check.collider_work += work;
         return check;
     }
@@ -95,8 +94,18 @@ public:
     void transfer_to_particles(StepContext<T, dim>& c) {
         StageTimer timer(c.times.g2p);
         dispatch_kernel(m_plan.kernel, [&](auto kernel) {
-            grid_to_particles<decltype(kernel)>(m_grid, m_mpm, m_plan, c.particles);
+            grid_to_particles<decltype(kernel)>(m_grid, c.materials, m_mpm, m_plan, c.particles);
         });
+    }
+    /// (3) then (4) particle by particle, in one pass over the particles: the same bits as the
+    /// two stages one after the other (each particle's update reads only its own G2P result).
+    ParticleCheck transfer_and_update(StepContext<T, dim>& c, T dt) {
+        StageTimer timer(c.times.g2p_update);
+        ParticleUpdater<T, dim> updater(c.particles, c.materials, m_grid, m_plan, c.colliders, double(c.time), dt);
+        dispatch_kernel(m_plan.kernel, [&](auto kernel) {
+            grid_to_particles<decltype(kernel)>(m_grid, c.materials, m_mpm, m_plan, c.particles, updater);
+        });
+        return updater.result();
     }
     /// (4) F or J, x, and the checks.
     ParticleCheck update_particles(StepContext<T, dim>& c, T dt) {
