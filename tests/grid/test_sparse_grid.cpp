@@ -3,6 +3,8 @@
 // after no particle changed block keeping the blocks as they were.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+#include <numeric>
 #include <random>
 
 #include "matpoint/grid/sparse_grid.h"
@@ -44,4 +46,43 @@ TEST_CASE("sparse grid: a stable sort by block, neighbours and colours", "[grid]
     grid.rebuild(p, QuadraticKernel{}, false);
     CHECK(grid.reorder_count() == 1);
     CHECK(grid.node_count() == grid.block_count() * SparseGrid<double, 2>::nodes_per_block);
+}
+
+// The re-sort after some particles changed block (ParticleSet::permute_sliding: the others slide
+// in runs, the movers are set aside) gives exactly the stable sort by block of the old order:
+// checked against std::stable_sort by Morton key on every attribute, with movers in both
+// directions along the curve, including across its top-level halves.
+TEST_CASE("sparse grid: the re-sort after particles change block equals a stable sort of the old order", "[grid][3d]") {
+    std::mt19937 rng(4);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    ParticleSet<double, 3> p;
+    for (int k = 0; k < 3000; ++k) {
+        p.push_back(Vec<double, 3>(u(rng), u(rng), u(rng)), Vec<double, 3>(u(rng), 0, 0), 1 + u(rng), 1, 0, 0);
+        p.F.back() = Mat<double, 3>::Random();
+        p.C.back() = Mat<double, 3>::Random();
+    }
+    SparseGrid<double, 3> grid(Vec<double, 3>::Zero(), 0.02);
+    grid.rebuild(p, QuadraticKernel{}, false);
+    for (int round = 0; round < 3; ++round) {
+        // move one particle in ten, some far (across the domain), some to a neighbour block
+        for (std::size_t i = 0; i < p.size(); i += 10)
+            p.x[i] = i % 20 == 0 ? Vec<double, 3>(u(rng), u(rng), u(rng)) : Vec<double, 3>(p.x[i] + Vec<double, 3>::Constant(0.05));
+        for (auto& x : p.x) x = x.cwiseMin(0.999);
+        std::vector<std::size_t> order(p.size());
+        std::iota(order.begin(), order.end(), std::size_t(0));
+        auto key = [&](std::size_t i) { return morton_encode<3>(grid.particle_block(p.x[i], QuadraticKernel{})); };
+        std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return key(a) < key(b); });
+        const ParticleSet<double, 3> before = p;
+        const std::size_t reorders = grid.reorder_count();
+        grid.rebuild(p, QuadraticKernel{}, false);
+        CHECK(grid.reorder_count() == reorders + 1);
+        bool same = true;
+        for (std::size_t k = 0; k < p.size(); ++k) {
+            const std::size_t i = order[k];
+            same = same && p.x[k] == before.x[i] && p.v[k] == before.v[i] && p.m[k] == before.m[i] && p.F[k] == before.F[i] &&
+                   p.C[k] == before.C[i] && p.J[k] == before.J[i] && p.id[k] == before.id[i] &&
+                   p.material[k] == before.material[i] && p.body[k] == before.body[i];
+        }
+        CHECK(same);
+    }
 }

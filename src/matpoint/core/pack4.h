@@ -7,6 +7,7 @@
 /// which stalls the next vector load on store forwarding (measured, portable build, 2D float
 /// J-only fluid: P2G 35 ns per particle against 29 with Eigen 2-vectors and 26 with these packs,
 /// which stay in registers).
+#include <array>
 #include <cstring>
 
 #include "matpoint/core/types.h"
@@ -102,5 +103,15 @@ inline Vec<T, dim> unpack(const Pack4<T>& p) {
     for (int a = 0; a < dim; ++a) v[a] = p[first + a];
     return v;
 }
+
+/// A velocity gradient C in packs, as G2P forms it: 2D one pack (C00, C10, C01, C11), 3D one pack
+/// per column (C0c, C1c, C2c, 0). C(r, k) reads an entry from registers: the particle update
+/// fused into G2P takes C this way, not back from the particle array just written (which would
+/// wait on store forwarding).
+template <class T, int dim>
+struct GradientPacks {
+    std::array<Pack4<T>, dim == 2 ? 1 : 3> col;
+    T operator()(int r, int k) const { return dim == 2 ? col[0][2 * k + r] : col[std::size_t(k)][r]; }
+};
 
 }  // namespace matpoint

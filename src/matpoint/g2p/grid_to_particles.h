@@ -42,7 +42,7 @@ template <class Kernel, class T, int dim>
 template <class Kernel, bool Flip, class T>
 [[gnu::always_inline]] inline void gather_packed(const Stencil<Kernel, T, 2>& s, int base, const Pack4<T>* wv,
                                                  const Pack4<T>* wdv, T scale, bool with_C, ParticleSet<T, 2>& p,
-                                                 std::size_t i, Vec<T, 2>& v_pic, Vec<T, 2>& dv) {
+                                                 std::size_t i, Vec<T, 2>& v_pic, Vec<T, 2>& dv, GradientPacks<T, 2>& Cg) {
     constexpr int S = Kernel::support, W = window_width<Kernel>();
     using Pk = Pack4<T>;
     std::array<Pk, S> wx;  // (w_a, w_a, a w_a, a w_a)
@@ -65,6 +65,7 @@ template <class Kernel, bool Flip, class T>
     const Pk V{sum0[0], sum0[1], sum0[0], sum0[1]};
     const Pk f{s.frac[0], s.frac[0], s.frac[1], s.frac[1]};
     const Pk C = scale * (B + (-V) * f);
+    Cg.col[0] = C;
     if (with_C)
         store(C, p.C[i].data());  // column-major: the lanes' order
     else
@@ -76,7 +77,7 @@ template <class Kernel, bool Flip, class T>
 template <class Kernel, bool Flip, class T>
 [[gnu::always_inline]] inline void gather_packed(const Stencil<Kernel, T, 3>& s, int base, const Pack4<T>* wv,
                                                  const Pack4<T>* wdv, T scale, bool with_C, ParticleSet<T, 3>& p,
-                                                 std::size_t i, Vec<T, 3>& v_pic, Vec<T, 3>& dv) {
+                                                 std::size_t i, Vec<T, 3>& v_pic, Vec<T, 3>& dv, GradientPacks<T, 3>& Cg) {
     constexpr int S = Kernel::support, W = window_width<Kernel>();
     using Pk = Pack4<T>;
     Pk vp{}, c0{}, c1{}, c2{}, dvs{};
@@ -98,6 +99,7 @@ template <class Kernel, bool Flip, class T>
         }
     v_pic = unpack<T, 3>(vp);
     const Pk k0 = scale * (c0 + (-s.frac[0]) * vp), k1 = scale * (c1 + (-s.frac[1]) * vp), k2 = scale * (c2 + (-s.frac[2]) * vp);
+    Cg.col = {k0, k1, k2};
     if (with_C) {
         p.C[i].col(0) = unpack<T, 3>(k0);
         p.C[i].col(1) = unpack<T, 3>(k1);
@@ -114,7 +116,7 @@ template <class Kernel, bool Flip, class T, int dim>
 [[gnu::always_inline]] inline void gather_reference(const SparseGrid<T, dim>& grid, std::size_t pb,
                                                     const Stencil<Kernel, T, dim>& s, const Pack4<T>* wv,
                                                     const Pack4<T>* wdv, ParticleSet<T, dim>& p, std::size_t i,
-                                                    Vec<T, dim>& v_pic, Vec<T, dim>& dv) {
+                                                    Vec<T, dim>& v_pic, Vec<T, dim>& dv, GradientPacks<T, dim>& Cg) {
     v_pic.setZero();
     Mat<T, dim> C = Mat<T, dim>::Zero();
     grid.for_each_window_stencil_node(pb, s, [&](int l, T w, const Vec<T, dim>&, const IVec<dim>& o) {
@@ -126,15 +128,21 @@ template <class Kernel, bool Flip, class T, int dim>
     });
     C *= grid.inv_dx();
     p.set_velocity_gradient(i, C);
+    if constexpr (dim == 2)
+        Cg.col[0] = Pack4<T>{C(0, 0), C(1, 0), C(0, 1), C(1, 1)};
+    else
+        for (int k = 0; k < 3; ++k) Cg.col[std::size_t(k)] = column_pack<T, 3>(C, k);
 }
 
 }  // namespace g2p_detail
 
-/// What runs on each particle right after its G2P: nothing here; the MPM solver passes its
-/// particle update (particle_update/update_particles.h), so that the two stages run as one pass.
+/// What runs on each particle right after its G2P, given the particle's index and its new C
+/// (core/pack4.h GradientPacks): nothing here; the MPM solver passes its particle update
+/// (particle_update/update_particles.h), so that the two stages run as one pass.
 struct NoUpdate {
     struct Run {
-        void operator()(std::uint32_t) {}
+        template <class Gradient>
+        void operator()(std::uint32_t, const Gradient&) {}
         void finish() {}
     };
     template <class Model, class Material>
@@ -167,14 +175,16 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const std::vector<Materia
     auto gather = [&](std::size_t pb, const Stencil<Kernel, T, dim>& s, int base, std::uint32_t i, const P4* wv, const P4* wdv)
         __attribute__((always_inline)) {
         Vec<T, dim> v_pic, dv = Vec<T, dim>::Zero();
+        GradientPacks<T, dim> Cg;
         if constexpr (Kernel::mls && Path == TransferPath::packed)
-            g2p_detail::gather_packed<Kernel, Flip>(s, base, wv, wdv, scale, with_C, p, i, v_pic, dv);
+            g2p_detail::gather_packed<Kernel, Flip>(s, base, wv, wdv, scale, with_C, p, i, v_pic, dv, Cg);
         else
-            g2p_detail::gather_reference<Kernel, Flip>(grid, pb, s, wv, wdv, p, i, v_pic, dv);
+            g2p_detail::gather_reference<Kernel, Flip>(grid, pb, s, wv, wdv, p, i, v_pic, dv, Cg);
         if constexpr (Flip)
             p.v[i] = r * (p.v[i] + dv) + (T(1) - r) * v_pic;
         else
             p.v[i] = v_pic;
+        return Cg;
     };
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks.size()), [&](const tbb::blocked_range<std::size_t>& range) {
         // The block's window of node velocities (and their change, for FLIP), gathered once.
@@ -198,15 +208,14 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const std::vector<Materia
                         const StencilLanes<Kernel, T, dim> batch(xg);
                         const LaneMask<T> base = grid.window_index(pb, batch);
                         for (int k = 0; k < n; ++k) {
-                            gather(pb, batch.stencil(k), int(base[k]), g + std::uint32_t(k), wv.data(), wdv.data());
-                            update(g + std::uint32_t(k));
+                            const std::uint32_t i = g + std::uint32_t(k);
+                            update(i, gather(pb, batch.stencil(k), int(base[k]), i, wv.data(), wdv.data()));
                         }
                     }
                 } else {
                     for (std::uint32_t i = i0; i < i1; ++i) {
                         const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
-                        gather(pb, s, grid.window_index(pb, s), i, wv.data(), wdv.data());
-                        update(i);
+                        update(i, gather(pb, s, grid.window_index(pb, s), i, wv.data(), wdv.data()));
                     }
                 }
                 update.finish();

@@ -277,6 +277,10 @@ private:
     /// by binary search, and a prefix sum places it. O(N) and deterministic.
     void sort_by_block(ParticleSet<T, dim>& p) {
         const std::size_t n = p.size();
+        // Where the particles were sorted into these blocks before (the same particles), those
+        // that stayed in their block keep their order (slide_particles).
+        const bool slide = !m_particle_blocks.empty() && m_particle_blocks.back().end == n;
+        if (slide) mark_moved(p);
         m_run_keys.clear();
         for (std::size_t i = 0; i < n; ++i)
             if (i == 0 || m_particle_keys[i] != m_particle_keys[i - 1]) m_run_keys.push_back(m_particle_keys[i]);
@@ -291,10 +295,49 @@ private:
         m_count.assign(m_run_keys.size() + 1, 0);
         for (std::size_t i = 0; i < n; ++i) ++m_count[m_particle_keys[i] + 1];
         for (std::size_t b = 1; b < m_count.size(); ++b) m_count[b] += m_count[b - 1];
+        // Sliding takes the new index of each particle, permute() the old index at each place
+        // (one array either way).
         m_perm.resize(n);
-        for (std::size_t i = 0; i < n; ++i) m_perm[m_count[m_particle_keys[i]]++] = std::uint32_t(i);
-        p.permute(m_perm, m_visited);
+        if (slide) {
+            for (std::size_t i = 0; i < n; ++i) m_perm[i] = m_count[m_particle_keys[i]]++;
+            slide_particles(p);
+        } else {
+            for (std::size_t i = 0; i < n; ++i) m_perm[m_count[m_particle_keys[i]]++] = std::uint32_t(i);
+            p.permute(m_perm, m_visited);
+        }
         ++m_reorders;
+    }
+
+    /// m_visited[i] = 1 for the particles whose block (m_particle_keys, before sort_by_block turns
+    /// them into slots) is not the particle block they were sorted into last time.
+    void mark_moved(const ParticleSet<T, dim>& p) {
+        m_visited.assign(p.size(), 0);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, m_particle_blocks.size()), [&](const auto& r) {
+            for (std::size_t pb = r.begin(); pb != r.end(); ++pb) {
+                const std::uint64_t key = morton_encode<dim>(m_particle_block_coords[pb]);
+                for (std::uint32_t i = m_particle_blocks[pb].begin; i < m_particle_blocks[pb].end; ++i)
+                    m_visited[i] = m_particle_keys[i] != key;
+            }
+        });
+    }
+    /// The re-sort's permutation (m_perm: the new index of each particle) applied as runs of particles that kept their block and
+    /// their order, plus the few that moved (ParticleSet::permute_sliding).
+    void slide_particles(ParticleSet<T, dim>& p) {
+        const std::size_t n = p.size();
+        m_slides.clear();
+        m_aside.clear();
+        for (std::uint32_t i = 0; i < n; ++i) {
+            if (m_visited[i]) {
+                m_aside.push_back(i);
+                continue;
+            }
+            auto& run = m_slides;  // extend the last run where i continues it at both ends
+            if (!run.empty() && run.back().begin + run.back().size == i && run.back().to + run.back().size == m_perm[i])
+                ++run.back().size;
+            else
+                run.push_back({i, 1, m_perm[i]});
+        }
+        p.permute_sliding(m_slides, m_aside, m_perm);
     }
 
     /// The particle blocks: one per distinct key, in Morton order (sorted: the keys were in order
@@ -390,8 +433,9 @@ private:
 
     std::vector<std::uint64_t> m_particle_keys;  ///< Morton key of each particle's block
     std::vector<std::uint64_t> m_run_keys;
-    std::vector<std::uint32_t> m_count, m_perm;
-    std::vector<std::uint8_t> m_visited;
+    std::vector<std::uint32_t> m_count, m_perm, m_aside;
+    std::vector<std::uint8_t> m_visited;  // permute()'s flags, or mark_moved's
+    std::vector<typename ParticleSet<T, dim>::Slide> m_slides;
     std::size_t m_reorders = 0, m_activations = 0;
     std::vector<ParticleBlock> m_particle_blocks;
     std::vector<IVec<dim>> m_particle_block_coords;

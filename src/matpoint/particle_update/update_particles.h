@@ -24,11 +24,10 @@
 
 namespace matpoint {
 
-/// (I + dt C) F, entry by entry in scalars: in the pass fused with G2P, C has just been written
-/// element by element, and an Eigen product would read it back as vectors, which waits on store
-/// forwarding (measured: a fifth of the pass).
-template <class T, int dim>
-[[gnu::always_inline]] inline Mat<T, dim> advanced_F(const Mat<T, dim>& F, const Mat<T, dim>& C, T dt) {
+/// (I + dt C) F, entry by entry in scalars; C: anything with C(r, k) (an Eigen matrix, or G2P's
+/// GradientPacks in the fused pass, read from registers).
+template <class T, int dim, class Gradient>
+[[gnu::always_inline]] inline Mat<T, dim> advanced_F(const Mat<T, dim>& F, const Gradient& C, T dt) {
     T a[dim][dim];
     for (int r = 0; r < dim; ++r)
         for (int k = 0; k < dim; ++k) a[r][k] = dt * C(r, k) + (r == k ? T(1) : T(0));
@@ -61,11 +60,13 @@ public:
     public:
         Run(ParticleUpdater& u, ChunkCheck<T, dim>& check, const Model& model, const Material<T, dim>& mat)
             : m_u(u), m_check(check), m_model(model), m_mat(mat) {}
-        [[gnu::always_inline]] void operator()(std::uint32_t i) {
+        /// Particle i, with its velocity gradient C (anything with C(r, k)).
+        template <class Gradient>
+        [[gnu::always_inline]] void operator()(std::uint32_t i, const Gradient& C) {
             ParticleSet<T, dim>& p = m_u.m_p;
             const T dt = m_u.m_dt;
             if constexpr (Model::uses_F) {
-                p.F[i] = advanced_F(p.F[i], p.C[i], dt);
+                p.F[i] = advanced_F(p.F[i], C, dt);
                 if constexpr (PlasticModel<Model>) {  // the return mapping: F -> F_e (plasticity.h)
                     T none = T(0);
                     T& state = keeps_plastic_state<Model>() ? p.plastic[i] : none;
@@ -78,8 +79,8 @@ public:
             } else {
                 p.J[i] *= T(1) + dt * p.divergence(i);
             }
-            // v and C were just written by G2P in the fused pass: read them entry by entry (as
-            // vectors, the reads would wait on store forwarding), and keep x and v in locals
+            // v was just written by G2P in the fused pass: read it entry by entry (as vectors, the
+            // reads would wait on store forwarding), and keep x and v in locals
             Vec<T, dim> v, x0, x;
             for (int a = 0; a < dim; ++a) {
                 v[a] = p.v[i][a];
@@ -139,7 +140,12 @@ ParticleCheck update_particles(ParticleSet<T, dim>& p, const std::vector<Materia
             for_each_material_run(p, materials, mpm, blocks[pb].begin, blocks[pb].end,
                                   [&](const auto& model, const Material<T, dim>& mat, std::uint32_t i0, std::uint32_t i1) {
                 auto run = updater.run(pb, model, mat);
-                for (std::uint32_t i = i0; i < i1; ++i) run(i);
+                for (std::uint32_t i = i0; i < i1; ++i) {
+                    if constexpr (std::decay_t<decltype(model)>::uses_F)
+                        run(i, p.C[i]);
+                    else
+                        run(i, Mat<T, dim>::Zero());  // not read: J's update takes tr C from the particle
+                }
                 run.finish();
             });
     });

@@ -1,5 +1,6 @@
 #pragma once
 /// Struct-of-arrays particle set.
+#include <algorithm>
 #include <cstdint>
 
 #include <numeric>
@@ -108,6 +109,37 @@ struct ParticleSet {
     void permute(const std::vector<std::uint32_t>& perm) {
         std::vector<std::uint8_t> visited;
         permute(perm, visited);
+    }
+
+    /// A run of particles that keep their order in a reordering: [begin, begin + size) go to
+    /// [to, to + size).
+    struct Slide {
+        std::uint32_t begin, size, to;
+    };
+    /// The reordering that puts particle i at dest[i] when all but the particles `aside` keep
+    /// their relative order, given as runs `slides` (in increasing begin): the re-sort by block,
+    /// where only the particles that changed block leave their neighbours. The particles aside are
+    /// copied out; the runs that go down are copied in increasing order and those that go up in
+    /// decreasing order (neither overwrites a particle that has not moved yet: the kept order);
+    /// then the particles aside are put back. Each attribute array is streamed through a few
+    /// times, instead of the jumps of permute()'s cycles, which miss the cache once the arrays
+    /// outgrow it (3D, 4M particles: sort 38 -> see README ns per particle).
+    void permute_sliding(const std::vector<Slide>& slides, const std::vector<std::uint32_t>& aside,
+                         const std::vector<std::uint32_t>& dest) {
+        auto slide = [&](auto& a) {
+            if (a.empty()) return;
+            using Element = typename std::decay_t<decltype(a)>::value_type;
+            std::vector<Element> kept(aside.size());
+            for (std::size_t j = 0; j < aside.size(); ++j) kept[j] = a[aside[j]];
+            for (const Slide& r : slides)
+                if (r.to < r.begin) std::copy(a.begin() + r.begin, a.begin() + r.begin + r.size, a.begin() + r.to);
+            for (auto r = slides.rbegin(); r != slides.rend(); ++r)
+                if (r->to > r->begin)
+                    std::copy_backward(a.begin() + r->begin, a.begin() + r->begin + r->size, a.begin() + r->to + r->size);
+            for (std::size_t j = 0; j < aside.size(); ++j) a[dest[aside[j]]] = kept[j];
+        };
+        slide(x), slide(v), slide(m), slide(F), slide(J), slide(C), slide(div_v), slide(plastic), slide(tau);
+        slide(material), slide(body), slide(id);
     }
 
     /// One array per attribute type for permute_gathered, kept by the caller between calls.
