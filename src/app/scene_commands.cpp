@@ -168,9 +168,12 @@ int bench_scene(const RunOptions& o) {
                 return (sim.mpm() ? sim.grid().reorder_count() : 0) +
                        (sim.projection() ? sim.projection_solver()->reorder_count() : 0);
             };
-            const std::size_t reorders0 = reorders();
+            const std::size_t reorders0 = reorders(), fused0 = sim.fused_steps();
             const auto t0 = std::chrono::steady_clock::now();
-            for (int k = 0; k < o.steps; ++k) sim.advance_one_step(sim.next_dt(far));
+            for (int k = 0; k < o.steps; ++k) {
+                const T dt = sim.next_dt(far);
+                sim.advance_one_step(dt, sim.dt_after(dt, far));
+            }
             comm.barrier();
             const double wall = comm.max(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
             const double n_total = double(sim.total_particles());
@@ -196,6 +199,9 @@ int bench_scene(const RunOptions& o) {
             std::printf("  ns per particle: sort %.1f, p2g (with stress) %.1f, grid update %.1f, g2p %.1f, particle update %.1f",
                         t.sort * per, t.p2g * per, t.grid * per, t.g2p * per, t.particles * per);
             if (t.g2p_update > 0) std::printf(", g2p + particle update (one pass) %.1f", t.g2p_update * per);
+            if (t.g2p2g > 0)
+                std::printf(", g2p + particle update + next p2g (one pass, %zu of %d steps' p2g made so) %.1f", sim.fused_steps() - fused0,
+                            o.steps, t.g2p2g * per);
             std::printf("\n");
             long pages = 0, resident = 0;
             if (FILE* f = std::fopen("/proc/self/statm", "r")) {

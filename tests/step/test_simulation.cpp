@@ -505,3 +505,35 @@ TEST_CASE("strict solves: a pressure solve at its iteration limit fails the step
         CHECK(m.find("the pressure solve stopped at its iteration limit (1) with relative residual ") != std::string::npos);
     }
 }
+
+TEST_CASE("g2p2g: the next step's P2G made in the G2P pass gives the same bits as the separate stages", "[step][2d][3d]") {
+    // solvers/g2p2g.h: with a fixed dt, each step's G2P pass scatters the updated particles for
+    // the next step, which then skips its sort and P2G, unless a particle left its block. Both
+    // runs must agree in every bit; the fused one must have made most of its steps' P2G itself
+    // (the block falls at 2 cells per 100 steps: a few steps see particles change block).
+    auto run = [&](auto dim_tag, bool fused, Transfer transfer) {
+        constexpr int dim = decltype(dim_tag)::value;
+        SolverSettings s;
+        s.transfer = transfer;
+        s.fixed_dt = 4e-4;
+        s.g2p2g = fused;
+        Simulation<double, dim> sim = make_sim<dim>(0.05, Vec<double, dim>::UnitY() * -9.81, s);
+        const int block = sim.add_material(test::material_from<dim>(jelly));
+        test::add_body<dim>(sim, "block", block, test::box<dim>(Vec<double, dim>::Constant(0.3), Vec<double, dim>::Constant(0.55)),
+                            dim == 2 ? 4 : 2, Vec<double, dim>::UnitY() * -0.25);
+        sim.start();
+        sim.advance_to(0.04);
+        return std::make_pair(sim.particles(), sim.fused_steps());
+    };
+    for (Transfer t : {Transfer::apic, Transfer::flip}) {
+        const auto [a, fa] = run(std::integral_constant<int, 2>{}, true, t);
+        const auto [b, fb] = run(std::integral_constant<int, 2>{}, false, t);
+        CHECK(fb == 0);
+        CHECK(fa > 80);  // of 100 steps
+        CHECK((a.x == b.x && a.v == b.v && a.F == b.F && a.C == b.C && a.J == b.J));
+    }
+    const auto [a, fa] = run(std::integral_constant<int, 3>{}, true, Transfer::apic);
+    const auto [b, fb] = run(std::integral_constant<int, 3>{}, false, Transfer::apic);
+    CHECK(fa > 80);
+    CHECK((a.x == b.x && a.v == b.v && a.F == b.F && a.C == b.C && a.J == b.J));
+}

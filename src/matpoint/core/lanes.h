@@ -58,7 +58,7 @@ inline constexpr int lane_count = lane_bytes / int(sizeof(T));
 /// element stores to memory would stall the first vector load of the result).
 template <class T, class F>
 [[gnu::always_inline]] inline Lanes<T> lanes_from(F&& f) {
-    return [&]<int... k>(std::integer_sequence<int, k...>) { return Lanes<T>{f(k)...}; }(
+    return [&]<int... k>(std::integer_sequence<int, k...>) __attribute__((always_inline)) { return Lanes<T>{f(k)...}; }(
         std::make_integer_sequence<int, lane_count<T>>{});
 }
 

@@ -132,6 +132,10 @@ struct SolverSettings {
     /// Distributed runs (mpirun): the load imbalance, particles on the most loaded rank over the
     /// mean, past which the blocks are partitioned again (distributed/decomposition.h).
     double rebalance = 1.2;
+    /// G2P2G (solvers/g2p2g.h): with a fixed dt, each MPM step's G2P pass also makes the next
+    /// step's P2G (the same bits either way). Off by default: slower or equal on the benchmarks
+    /// here (README, Performance).
+    bool g2p2g = false;
 };
 
 /// The domain box and its walls, one mode and Coulomb friction per face: face 2 a is the wall at

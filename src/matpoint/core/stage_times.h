@@ -11,7 +11,8 @@ struct StageTimes {
     double g2p = 0;
     double particles = 0;  ///< particle update (MAC: advection)
     double g2p_update = 0;  ///< G2P and the particle update fused in one pass (MPM steps)
-    double total() const { return sort + p2g + grid + g2p + particles + g2p_update; }
+    double g2p2g = 0;       ///< the same pass with the next step's P2G in it (solvers/g2p2g.h)
+    double total() const { return sort + p2g + grid + g2p + particles + g2p_update + g2p2g; }
 };
 
 /// Adds the seconds from its construction to its destruction to `into`.

@@ -16,7 +16,9 @@ namespace matpoint {
 
 namespace {
 
+#ifdef MATPOINT_MPI
 bool g_started_mpi = false;
+#endif
 
 /// Adds the seconds of its scope to the communicator's waiting time.
 struct Clock {

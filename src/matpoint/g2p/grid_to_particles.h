@@ -27,6 +27,15 @@ namespace g2p_detail {
 // The window holds each node's velocity as a pack: (v, v) in 2D, so that one multiply-add per
 // node sums w v in the first lane pair and a w v in the second; (v, 0) in 3D.
 
+/// A window node's pack: (v, v) in 2D, (v, 0) in 3D.
+template <class T, int dim>
+[[gnu::always_inline]] inline Pack4<T> node_pack(const Vec<T, dim>& u) {
+    if constexpr (dim == 2)
+        return pack_twice<T>(u);
+    else
+        return pack<T, dim>(u);
+}
+
 /// FLIP's sum w (v - v_old) over one stencil row starting at window node l.
 template <class Kernel, class T, int dim>
 [[gnu::always_inline]] inline Pack4<T> row_change(const Stencil<Kernel, T, dim>& s, const Pack4<T>* wdv, int l) {
@@ -151,6 +160,17 @@ struct NoUpdate {
     }
 };
 
+/// Whether Then scatters into the grid's node layout as it goes (the next step's P2G, fused:
+/// solvers/g2p2g.h): then the blocks run colour by colour (race-free, as P2G's), and Then hears
+/// begin_block(pb) and end_block(pb) around each.
+template <class Then>
+constexpr bool by_colour() {
+    if constexpr (requires { Then::by_colour; })
+        return Then::by_colour;
+    else
+        return false;
+}
+
 /// Flip: the FLIP blend (compile-time, so that the node loop carries no flag). Path: the packed
 /// stencil sums (B-splines), stencils a batch of particles at a time (core/lanes.h), or the
 /// per-node reference. Only the particles of the materials in `mpm` are gathered to, run by
@@ -166,12 +186,6 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const std::vector<Materia
     const T scale = T(Kernel::inertia_inverse) * grid.inv_dx();  // D^-1 dx
     constexpr int WS = window_size<Kernel, dim>();
     using P4 = Pack4<T>;
-    auto node_pack = [](const Vec<T, dim>& u) {
-        if constexpr (dim == 2)
-            return pack_twice<T>(u);
-        else
-            return pack<T, dim>(u);
-    };
     auto gather = [&](std::size_t pb, const Stencil<Kernel, T, dim>& s, int base, std::uint32_t i, const P4* wv, const P4* wdv)
         __attribute__((always_inline)) {
         Vec<T, dim> v_pic, dv = Vec<T, dim>::Zero();
@@ -186,42 +200,56 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const std::vector<Materia
             p.v[i] = v_pic;
         return Cg;
     };
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks.size()), [&](const tbb::blocked_range<std::size_t>& range) {
-        // The block's window of node velocities (and their change, for FLIP), gathered once.
-        std::array<P4, WS> wv;
-        std::array<P4, Flip ? WS : 1> wdv;
-        for (std::size_t pb = range.begin(); pb != range.end(); ++pb) {
-            grid.template for_each_window_node<Kernel>(pb, [&](int l, std::size_t n) {
-                wv[l] = node_pack(v[n]);
-                if constexpr (Flip) wdv[l] = pack<T, dim>(Vec<T, dim>(v[n] - v_old[n]));
-            });
-            for_each_material_run(p, materials, mpm, blocks[pb].begin, blocks[pb].end,
-                                  [&](const auto& model, const Material<T, dim>& material, std::uint32_t i0, std::uint32_t i1) {
-                auto update = then.run(pb, model, material);
-                if constexpr (Kernel::mls && Path == TransferPath::packed) {
-                    constexpr std::uint32_t L = lane_count<T>;
-                    for (std::uint32_t g = i0; g < i1; g += L) {
-                        const int n = int(std::min(L, i1 - g));
-                        const LaneVec<T, dim> x = load_lanes<T, dim>(p.x.data(), [&](int k) { return g + std::uint32_t(k < n ? k : n - 1); });
-                        LaneVec<T, dim> xg;
-                        for (int a = 0; a < dim; ++a) xg[a] = (x[a] - grid.origin()[a]) * grid.inv_dx();
-                        const StencilLanes<Kernel, T, dim> batch(xg);
-                        const LaneMask<T> base = grid.window_index(pb, batch);
-                        for (int k = 0; k < n; ++k) {
-                            const std::uint32_t i = g + std::uint32_t(k);
-                            update(i, gather(pb, batch.stencil(k), int(base[k]), i, wv.data(), wdv.data()));
-                        }
-                    }
-                } else {
-                    for (std::uint32_t i = i0; i < i1; ++i) {
-                        const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
-                        update(i, gather(pb, s, grid.window_index(pb, s), i, wv.data(), wdv.data()));
+    // One block: its window of node velocities (and their change, for FLIP) gathered once, then
+    // its particles run by run, a batch of stencils at a time.
+    auto block = [&](std::size_t pb, P4* wv, P4* wdv) __attribute__((always_inline)) {
+        grid.template for_each_window_node<Kernel>(pb, [&](int l, std::size_t n) {
+            wv[l] = g2p_detail::node_pack<T, dim>(v[n]);
+            if constexpr (Flip) wdv[l] = pack<T, dim>(Vec<T, dim>(v[n] - v_old[n]));
+        });
+        for_each_material_run(p, materials, mpm, blocks[pb].begin, blocks[pb].end,
+                              [&](const auto& model, const Material<T, dim>& material, std::uint32_t i0, std::uint32_t i1) {
+            auto update = then.run(pb, model, material);
+            if constexpr (Kernel::mls && Path == TransferPath::packed) {
+                constexpr std::uint32_t L = lane_count<T>;
+                for (std::uint32_t g = i0; g < i1; g += L) {
+                    const int n = int(std::min(L, i1 - g));
+                    const LaneVec<T, dim> x = load_lanes<T, dim>(p.x.data(), [&](int k) { return g + std::uint32_t(k < n ? k : n - 1); });
+                    LaneVec<T, dim> xg;
+                    for (int a = 0; a < dim; ++a) xg[a] = (x[a] - grid.origin()[a]) * grid.inv_dx();
+                    const StencilLanes<Kernel, T, dim> batch(xg);
+                    const LaneMask<T> base = grid.window_index(pb, batch);
+                    for (int k = 0; k < n; ++k) {
+                        const std::uint32_t i = g + std::uint32_t(k);
+                        update(i, gather(pb, batch.stencil(k), int(base[k]), i, wv, wdv));
                     }
                 }
-                update.finish();
-            });
-        }
-    });
+            } else {
+                for (std::uint32_t i = i0; i < i1; ++i) {
+                    const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
+                    update(i, gather(pb, s, grid.window_index(pb, s), i, wv, wdv));
+                }
+            }
+            update.finish();
+        });
+    };
+    auto blocks_of = [&](const std::vector<std::uint32_t>* list, std::size_t count) {
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count), [&](const tbb::blocked_range<std::size_t>& range) {
+            std::array<P4, WS> wv;
+            std::array<P4, Flip ? WS : 1> wdv;
+            for (std::size_t k = range.begin(); k != range.end(); ++k) {
+                const std::size_t pb = list ? (*list)[k] : k;
+                if constexpr (by_colour<Then>()) then.begin_block(pb);
+                block(pb, wv.data(), wdv.data());
+                if constexpr (by_colour<Then>()) then.end_block(pb);
+            }
+        });
+    };
+    if constexpr (by_colour<Then>()) {
+        for (int c = 0; c < SparseGrid<T, dim>::neighbours; ++c) blocks_of(&grid.colour(c), grid.colour(c).size());
+    } else {
+        blocks_of(nullptr, blocks.size());
+    }
 }
 
 }  // namespace matpoint

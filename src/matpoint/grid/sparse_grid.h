@@ -262,6 +262,24 @@ public:
         return g;
     }
 
+    /// A second set of node arrays of this grid's layout (the P2G of the next step, made in the
+    /// pass fused with this step's G2P: solvers/g2p2g.h): zeroed for node_count() nodes.
+    struct NodeArrays {
+        std::vector<T> mass;
+        std::vector<Vec<T, dim>> velocity, old_velocity;
+    };
+    void clear_spare(NodeArrays& a, bool keep_old_velocity) const {
+        a.mass.assign(node_count(), T(0));
+        a.velocity.assign(node_count(), Vec<T, dim>::Zero());
+        a.old_velocity.assign(keep_old_velocity ? node_count() : 0, Vec<T, dim>::Zero());
+    }
+    /// Takes a's node data (the same blocks: nothing rebuilt), leaving this step's in a.
+    void swap_nodes(NodeArrays& a) {
+        m_mass.swap(a.mass);
+        m_velocity.swap(a.velocity);
+        m_old_velocity.swap(a.old_velocity);
+    }
+
     /// Node data: mass [kg]; velocity [m/s] (momentum [kg m/s] during P2G); velocity before
     /// forces (for FLIP), only kept when asked for.
     std::vector<T>& mass() { return m_mass; }

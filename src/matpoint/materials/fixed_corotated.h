@@ -45,7 +45,7 @@ struct FixedCorotated {
     /// kirchhoff() for a batch of particles (core/lanes.h). 2D: the closed-form rotation of
     /// closest_rotation lane by lane. 3D has no lane-batched SVD yet: the caller's per-particle
     /// fallback (materials/lane_stress.h) calls kirchhoff().
-    LaneMat<T, dim> kirchhoff_lanes(const LaneMat<T, dim>& F, Lanes<T> J, const LaneMat<T, dim>&) const
+    [[gnu::always_inline]] LaneMat<T, dim> kirchhoff_lanes(const LaneMat<T, dim>& F, Lanes<T> J, const LaneMat<T, dim>&) const
         requires(dim == 2)
     {
         const Lanes<T> x = F(0, 0) + F(1, 1), y = F(1, 0) - F(0, 1);

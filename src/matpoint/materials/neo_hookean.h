@@ -42,7 +42,7 @@ struct NeoHookean {
     }
     /// kirchhoff() for a batch of particles (core/lanes.h): the same sums lane by lane, log J by
     /// lanes_log (within 2 ulp of std::log).
-    LaneMat<T, dim> kirchhoff_lanes(const LaneMat<T, dim>& F, Lanes<T> J, const LaneMat<T, dim>&) const {
+    [[gnu::always_inline]] LaneMat<T, dim> kirchhoff_lanes(const LaneMat<T, dim>& F, Lanes<T> J, const LaneMat<T, dim>&) const {
         LaneMat<T, dim> tau;
         for (int r = 0; r < dim; ++r)
             for (int c = r; c < dim; ++c) {

@@ -215,6 +215,37 @@ void scatter_distributed(SparseGrid<T, dim>& grid, Decomposition<T, dim>& halo, 
 
 }  // namespace p2g_detail
 
+/// One particle block's dense P2G window (sparse_grid.h): each node's (m v, m) as four lanes
+/// (core/pack4.h), so that one node's update is one vector multiply-add, and for FLIP (KeepOld)
+/// the force-free momentum (m v, 0). Filled batch by batch, then added to the grid once.
+template <class Kernel, bool KeepOld, class T, int dim>
+struct P2gWindow {
+    static constexpr int WS = window_size<Kernel, dim>();
+    std::array<Pack4<T>, WS> node;               // (m v, m) accumulated
+    std::array<Pack4<T>, KeepOld ? WS : 1> old;  // (m v without forces, 0), FLIP only
+
+    void clear() {
+        node.fill(Pack4<T>{});
+        if constexpr (KeepOld) old.fill(Pack4<T>{});
+    }
+    /// The packed scatter of particles g .. g + n - 1 of block pb, one material run, n <= L
+    /// (p2g_detail::scatter_batch).
+    template <class Model>
+    [[gnu::always_inline]] void scatter(const ParticleSet<T, dim>& p, const Model& model, T dt_over_rho, std::uint32_t g, int n,
+                                        const SparseGrid<T, dim>& grid, std::size_t pb, bool apic, bool with_C) {
+        p2g_detail::scatter_batch<Kernel, KeepOld>(p, model, dt_over_rho, g, n, grid, pb, apic, with_C, node.data(), old.data());
+    }
+    /// Adds the window to node arrays of grid's layout (its own, or a spare set).
+    [[gnu::always_inline]] void add_to(const SparseGrid<T, dim>& grid, std::size_t pb, std::vector<T>& mass,
+                                       std::vector<Vec<T, dim>>& mv, std::vector<Vec<T, dim>>& mv_old) const {
+        grid.template for_each_window_node<Kernel>(pb, [&](int l, std::size_t n) {
+            mv[n] += unpack<T, dim>(node[std::size_t(l)]);
+            mass[n] += node[std::size_t(l)][dim];
+            if constexpr (KeepOld) mv_old[n] += unpack<T, dim>(old[std::size_t(l)]);
+        });
+    }
+};
+
 /// KeepOld: also scatter the force-free momentum for FLIP (a compile-time choice, so that the
 /// node loop carries no flag). Path: the packed stencil loops (B-splines), or the per-node
 /// reference. Only the particles of the materials in `mpm` are scattered.
@@ -224,34 +255,22 @@ void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<
                        Decomposition<T, dim>* halo) {
     const bool apic = plan.transfer == Transfer::apic;
     const bool with_C = p.stores_C();
-    auto& mass = grid.mass();
-    auto& mv = grid.velocity();
-    auto& mv_old = grid.old_velocity();
     const auto& blocks = grid.particle_blocks();
-    constexpr int WS = window_size<Kernel, dim>();
-    // Each particle block accumulates into its dense window, which is then added to the grid:
-    // the per-node work is strided arithmetic, and the grid is written once per block. A window
-    // node holds (momentum, mass) as four lanes (core/pack4.h), so that one node's update is one
-    // vector multiply-add.
-    using P4 = Pack4<T>;
-    struct Window {
-        std::array<P4, WS> node;               // (m v, m) accumulated
-        std::array<P4, KeepOld ? WS : 1> old;  // (m v without forces, 0), FLIP only
-    };
+    using Window = P2gWindow<Kernel, KeepOld, T, dim>;
     tbb::enumerable_thread_specific<Window> windows;
 
-    // Inlined into each loop that calls them: as calls, the 3D P2G ran 15-40% slower (measured).
+    // Each particle block accumulates into its dense window, which is then added to the grid: the
+    // per-node work is strided arithmetic, and the grid is written once per block. Inlined into
+    // each loop that calls them: as calls, the 3D P2G ran 15-40% slower (measured).
     auto compute_window = [&](std::size_t pb, Window& win) __attribute__((always_inline)) {
-        win.node.fill(P4{});
-        if constexpr (KeepOld) win.old.fill(P4{});
+        win.clear();
         for_each_material_run(p, materials, mpm, blocks[pb].begin, blocks[pb].end,
                               [&](const auto& model, const Material<T, dim>& material, std::uint32_t i0, std::uint32_t i1) {
             const T dt_over_rho = dt / material.density;  // V0 = m / rho
             if constexpr (Kernel::mls && Path == TransferPath::packed) {
                 constexpr std::uint32_t L = lane_count<T>;
                 for (std::uint32_t g = i0; g < i1; g += L)
-                    p2g_detail::scatter_batch<Kernel, KeepOld>(p, model, dt_over_rho, g, int(std::min(L, i1 - g)), grid, pb, apic,
-                                                               with_C, win.node.data(), win.old.data());
+                    win.scatter(p, model, dt_over_rho, g, int(std::min(L, i1 - g)), grid, pb, apic, with_C);
                 return;
             }
             for (std::uint32_t i = i0; i < i1; ++i)
@@ -260,13 +279,8 @@ void particles_to_grid(const ParticleSet<T, dim>& p, const std::vector<Material<
         });
     };
     auto add_window = [&](std::size_t pb, const Window& win) __attribute__((always_inline)) {
-        grid.template for_each_window_node<Kernel>(pb, [&](int l, std::size_t n) {
-            mv[n] += unpack<T, dim>(win.node[l]);
-            mass[n] += win.node[l][dim];
-            if constexpr (KeepOld) mv_old[n] += unpack<T, dim>(win.old[l]);
-        });
+        win.add_to(grid, pb, grid.mass(), grid.velocity(), grid.old_velocity());
     };
-    (void)mv_old;
     if (halo) {
         p2g_detail::scatter_distributed<Kernel, KeepOld>(grid, *halo, windows, compute_window, add_window);
         return;

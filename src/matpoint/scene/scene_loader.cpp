@@ -205,6 +205,7 @@ void parse_solver(JsonReader& root, SceneSpec<T, dim>& spec) {
         solver.rebalance = s.number_or("rebalance", 1.2);
         if (!(solver.rebalance >= 1)) s.fail("rebalance", "must be at least 1 (the most loaded rank over the mean), got " + format_number(solver.rebalance));
         solver.fixed_dt = s.positive_or("dt", 0.0, true);
+        solver.g2p2g = s.boolean_or("g2p2g", false);
         s.choice("precision", {"double", "float"}, "double");  // chosen in load_scene_json
         s.finish();
     } else {
@@ -229,6 +230,7 @@ void parse_solver(JsonReader& root, SceneSpec<T, dim>& spec) {
     solved["coupled_face_mass"] = to_string(solver.coupled_face_mass);
     solved["coupled_substeps"] = solver.coupled_substeps;
     solved["rebalance"] = solver.rebalance;
+    solved["g2p2g"] = solver.g2p2g;
     solved["precision"] = std::is_same_v<T, float> ? "float" : "double";
 }
 

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -18,6 +19,7 @@
 #include "matpoint/p2g/particles_to_grid.h"
 #include "matpoint/particle_update/update_particles.h"
 #include "matpoint/particles/material_runs.h"
+#include "matpoint/solvers/g2p2g.h"
 #include "matpoint/solvers/step_context.h"
 
 namespace matpoint {
@@ -44,19 +46,33 @@ public:
         return false;
     }
 
-    /// One explicit step of size dt; returns the checks of its particles' new state.
+    /// One explicit step of size dt; returns the checks of its particles' new state. Where the
+    /// context knows the next step's dt, (3) and (4) also make the next step's (1) (g2p2g.h),
+    /// which that step then takes instead of sorting and scattering again.
     ParticleCheck step(StepContext<T, dim>& c, T dt) {
-        transfer_to_grid(c, dt);                 // (1)
+        if (m_next_ready && dt == m_next_dt) {
+            m_grid.swap_nodes(m_next);  // (1), made by the last step's pass
+            ++m_fused_steps;
+        } else {
+            transfer_to_grid(c, dt);  // (1)
+        }
+        m_next_ready = false;
         const double work = update_grid(c, dt);  // (2)
-        ParticleCheck check = transfer_and_update(c, dt);  // (3) and (4) in one pass
+        ParticleCheck check = c.next_dt > T(0) && !m_decomposition ? transfer_update_and_scatter(c, dt, c.next_dt)
+                                                                   : transfer_and_update(c, dt);  // (3), (4)
         check.collider_work += work;
         return check;
     }
+    /// Drops the next step's P2G made in advance (the particles were changed from outside).
+    void discard_prepared() { m_next_ready = false; }
+    /// Steps whose P2G came from the step before (G2P2G, g2p2g.h).
+    std::size_t fused_steps() const { return m_fused_steps; }
 
     // ---- the stages on their own (the coupled sequence, validate, tests) ---------------------
     /// (1) P2G on the grid rebuilt around the particles (sorting them by block); distributed,
     /// the particles that left this rank's blocks migrate first, and the halo is set up.
     void transfer_to_grid(StepContext<T, dim>& c, T dt) {
+        m_next_ready = false;  // this P2G replaces one made in advance
         dispatch_kernel(m_plan.kernel, [&](auto kernel) {
             using Kernel = decltype(kernel);
             {
@@ -113,6 +129,32 @@ public:
         return matpoint::update_particles(c.particles, c.materials, m_mpm, m_grid, m_plan, c.colliders, double(c.time), dt);
     }
 
+    /// (3) and (4) in one pass that also scatters each particle for the next step of size
+    /// dt_next into the spare node arrays (g2p2g.h); they are the next step's P2G unless a
+    /// particle left its block. The linear kernel (no packed P2G) runs (3) and (4) only.
+    ParticleCheck transfer_update_and_scatter(StepContext<T, dim>& c, T dt, T dt_next) {
+        StageTimer timer(c.times.g2p2g);
+        ParticleUpdater<T, dim> updater(c.particles, c.materials, m_grid, m_plan, c.colliders, double(c.time), dt);
+        m_grid.clear_spare(m_next, m_plan.keep_old_velocity);
+        const bool apic = m_plan.transfer == Transfer::apic;
+        dispatch_kernel(m_plan.kernel, [&](auto kernel) {
+            using Kernel = decltype(kernel);
+            auto fused = [&](auto keep_old) {
+                UpdateAndScatter<Kernel, decltype(keep_old)::value, T, dim> then(updater, c.particles, m_grid, m_next, dt_next, apic);
+                grid_to_particles<Kernel>(m_grid, c.materials, m_mpm, m_plan, c.particles, then);
+                m_next_ready = !then.left();
+            };
+            if constexpr (!Kernel::mls)
+                grid_to_particles<Kernel>(m_grid, c.materials, m_mpm, m_plan, c.particles, updater);
+            else if (m_plan.keep_old_velocity)
+                fused(std::true_type{});
+            else
+                fused(std::false_type{});
+        });
+        m_next_dt = dt_next;
+        return updater.result();
+    }
+
     /// Distributed runs: splits the whole set `p` (the same on every rank) over comm's ranks; from
     /// then on every step migrates, exchanges the halo and keeps the single process's order.
     void distribute(Communicator& comm, ParticleSet<T, dim>& p, const ParticleCodec<T, dim>& codec, double rebalance) {
@@ -154,6 +196,10 @@ private:
     bool m_any_fixed = false;
     std::vector<std::int32_t> m_fixed_holder;
     std::unique_ptr<Decomposition<T, dim>> m_decomposition;
+    typename SparseGrid<T, dim>::NodeArrays m_next;  // the next step's P2G, made in advance (g2p2g.h)
+    bool m_next_ready = false;
+    T m_next_dt = T(0);
+    std::size_t m_fused_steps = 0;
 };
 
 }  // namespace matpoint

@@ -19,6 +19,9 @@ struct StepContext {
     const std::vector<Collider<dim>>& colliders;
     T time;  ///< [s] at the start of the step
     StageTimes& times;
+    /// The next step's dt where it is known before this step ends (a fixed dt inside one
+    /// advance_to), else 0: the MPM solver then makes the next step's P2G in this step's G2P pass.
+    T next_dt = T(0);
 };
 
 }  // namespace matpoint

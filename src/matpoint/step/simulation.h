@@ -130,7 +130,11 @@ public:
     /// fixed: held in place (BodyInfo::fixed).
     int add_body(const std::string& name, int material, std::optional<bool> slip = std::nullopt, bool fixed = false);
     void add_collider(Collider<dim> c) { m_colliders.push_back(std::move(c)); }
-    ParticleSet<T, dim>& particles() { return m_particles; }
+    /// (Mutable: drops what a solver made in advance from the particles, solvers/g2p2g.h.)
+    ParticleSet<T, dim>& particles() {
+        if (m_mpm) m_mpm->discard_prepared();
+        return m_particles;
+    }
     /// Ends the set-up: builds the solvers the bodies need (StepSequence), finalises the particles
     /// (F dropped where no material uses it, C reduced to its trace where nothing needs it) and
     /// starts the energy budget. Throws SimulationError for a scene the solvers cannot run.
@@ -143,9 +147,14 @@ public:
     T next_dt(T t_end) const;
     void set_dt_scale(T s) { m_dt_scale = s; }
     T dt_scale() const { return m_dt_scale; }
+    /// What next_dt(t_end) will return after a step of dt, where that is known now (a fixed
+    /// `solver.dt` and a next step before t_end) and `solver.g2p2g` asks for it, else 0.
+    T dt_after(T dt, T t_end) const;
     /// One step of size dt (the solvers in their order). Throws SimulationError when a particle
     /// fails a check, the energy exceeds its budget, or (strict solves) a solve stops at its limit.
-    void advance_one_step(T dt);
+    /// next_dt: dt_after(dt, t_end) where the caller steps on to t_end (the MPM solver then makes
+    /// the next step's P2G in this step's G2P pass: solvers/g2p2g.h), else 0.
+    void advance_one_step(T dt, T next_dt = T(0));
     /// Steps until time() == t_end, or until *stop becomes true (checked after each step).
     StepSummary advance_to(T t_end, const std::atomic<bool>* stop = nullptr);
     /// --strict-solves: a linear solve that stops at its iteration limit fails the step.
@@ -222,6 +231,8 @@ public:
     std::string stages() const;
     /// Grid blocks (MPM) and MAC cells (projection) of the last step.
     std::size_t active_blocks() const { return m_mpm ? m_mpm->grid().block_count() : 0; }
+    /// MPM steps whose P2G the step before made in its G2P pass (solvers/g2p2g.h).
+    std::size_t fused_steps() const { return m_mpm ? m_mpm->fused_steps() : 0; }
     std::size_t active_cells() const { return m_projection ? m_projection->mac().size() : 0; }
     /// The projection's solves in the last step, and the worst step since the last call (then reset).
     const ProjectionStats& last_projection() const;

@@ -157,9 +157,20 @@ T Simulation<T, dim>::next_dt(T t_end) const {
 }
 
 template <class T, int dim>
-void Simulation<T, dim>::advance_one_step(T dt) {
+T Simulation<T, dim>::dt_after(T dt, T t_end) const {
+    if (!m_solver.g2p2g || !(m_solver.fixed_dt > 0)) return T(0);  // adaptive: depends on the speeds after the step
+    const T time = m_time + dt;                 // as advance_one_step will store it
+    const T next = T(m_solver.fixed_dt) * m_dt_scale;
+    const T remaining = t_end - time;
+    if (!(remaining > T(0))) return T(0);  // the step reaches t_end: the caller stops there
+    return remaining <= next * T(1 + 1e-6) ? remaining : next;  // next_dt's rule, from the new time
+}
+
+template <class T, int dim>
+void Simulation<T, dim>::advance_one_step(T dt, T next_dt) {
     require_started("advance_one_step()");
     StepContext<T, dim> c = context();
+    c.next_dt = next_dt;
     ParticleCheck check;
     switch (m_sequence) {
         case StepSequence::mpm: check = m_mpm->step(c, dt); break;
@@ -412,6 +423,7 @@ template <class T, int dim>
 void Simulation<T, dim>::restore(const SimulationState<T, dim>& s) {
     require_started("restore()");
     m_particles = s.particles;
+    if (m_mpm) m_mpm->discard_prepared();
     m_time = s.time;
     m_step = s.step;
     m_max_speed = s.max_speed;
@@ -432,7 +444,7 @@ StepSummary Simulation<T, dim>::advance_to(T t_end, const std::atomic<bool>* sto
     while (m_time < t_end && !stopping()) {
         const T dt = next_dt(t_end);
         if (!(dt > T(0))) break;
-        advance_one_step(dt);
+        advance_one_step(dt, dt_after(dt, t_end));
         ++s.steps;
         s.dt_min = std::min(s.dt_min, double(dt));
         s.dt_max = std::max(s.dt_max, double(dt));
