@@ -5,8 +5,8 @@
 ///
 /// A batch is as wide as one vector register of the build: 32 bytes with AVX (4 doubles or 8
 /// floats), 16 bytes otherwise (the portable SSE2 build: 2 doubles or 4 floats). AVX-512 builds
-/// keep 32 bytes: the batch is transposed into the four-lane node packs of core/pack4.h, and the
-/// CPUs this runs on split 64-byte operations in two anyway.
+/// keep 32 bytes (each particle of a batch goes on into the four-lane node packs of core/pack4.h);
+/// 64-byte batches of 8 doubles are untried.
 ///
 /// Scalars broadcast in arithmetic (2 * x), comparisons give integer masks (-1 where true), and
 /// `mask ? a : b` selects lane by lane. The scalar code stays the reference: every lane function
