@@ -99,6 +99,12 @@ foreach(instance ${MATPOINT_INSTANCES})
   file(CONFIGURE OUTPUT "${file}" CONTENT
     "#include \"matpoint/step/simulation_impl.h\"\ntemplate class matpoint::Simulation<${instance}>;\n")
   list(APPEND MATPOINT_INSTANCE_SOURCES "${file}")
+  # The sanitizer suite runs the 2D cases (tests/CMakeLists.txt): there the 3D instances are built
+  # without instrumentation, only to link (instrumented, they were 600 of the sanitizer build's
+  # 1,900 s of compile on two cores).
+  if(MATPOINT_SANITIZE AND suffix MATCHES "_3$")
+    set_source_files_properties("${file}" PROPERTIES COMPILE_OPTIONS "-fno-sanitize=all")
+  endif()
 endforeach()
 add_library(matpoint_core STATIC
   src/matpoint/core/json_reader.cpp

@@ -49,7 +49,7 @@ void added_mass(bool quick) {
     for (double ratio : {3.0, 0.1})
         for (double dx : dxs) {
             const nlohmann::json disk = {{"type", "sphere"}, {"center", {0.5, 0.45}}, {"radius", 0.05}};
-            AnyScene any = load_scene_json(coupled_tank(dx, 1.0, 0.9, 1.0, disk, 1000 * ratio, 1e7), "added_mass.json");
+            AnyScene any = load_study(coupled_tank(dx, 1.0, 0.9, 1.0, disk, 1000 * ratio, 1e7), "added_mass.json");
             Simulation<double, 2>& sim = *std::get<LoadedScene<2>>(any).sim;
             const double exact = -9.81 * (ratio - 1) / (ratio + 1);  // upward positive
             const auto t0 = std::chrono::steady_clock::now();
@@ -69,7 +69,7 @@ void floating(bool quick) {
         const nlohmann::json block = {{"type", "box"}, {"min", {0.4, bottom}}, {"max", {0.6, bottom + H}}};
         nlohmann::json scene = coupled_tank(dx, 1.0, 0.5, 0.8, block, 1000 * ratio, 2e5);
         scene["solver"]["dt_max"] = 1e-2;
-        AnyScene any = load_scene_json(scene, "floating.json");
+        AnyScene any = load_study(scene, "floating.json");
         Simulation<double, 2>& sim = *std::get<LoadedScene<2>>(any).sim;
         const auto t0 = std::chrono::steady_clock::now();
         sim.advance_to(0.5);
@@ -84,8 +84,9 @@ void floating(bool quick) {
 void gate(bool quick) {
     const std::vector<double> dxs = quick ? std::vector<double>{0.002} : std::vector<double>{0.002, 0.001};
     for (double dx : dxs) {
-        AnyScene any = load_scene(std::string(MATPOINT_SOURCE_DIR) + "/scenes/elastic_gate_2d.json",
-                                  {"/dx=" + std::to_string(dx)});
+        std::vector<std::string> overrides = {"/dx=" + std::to_string(dx)};
+        if (affine_float) overrides.push_back("/solver/affine_precision=float");
+        AnyScene any = load_scene(std::string(MATPOINT_SOURCE_DIR) + "/scenes/elastic_gate_2d.json", overrides);
         Simulation<double, 2>& sim = *std::get<LoadedScene<2>>(any).sim;
         const auto& p = sim.particles();
         std::vector<std::int64_t> tip;  // ids of the gate's particles at its free end

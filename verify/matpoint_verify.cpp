@@ -1,5 +1,6 @@
-// matpoint_verify PROBLEM [--quick]: the verification studies of scripts/verify, each against its
-// analytic or published reference. Prints one CSV row per run (no header):
+// matpoint_verify PROBLEM [--quick] [--affine-float]: the verification studies of scripts/verify, each
+// against its analytic or published reference (--affine-float: every run with solver.affine_precision
+// = "float", C kept in single precision). Prints one CSV row per run (no header):
 //   problem,method,dx,particles,steps,wall_seconds,error,metric,extra,active,stages
 // error: the problem's headline error (relative, dimensionless); metric: what that error is;
 // extra: more measured figures ("name=value;name=value", or empty); active: grid blocks (MPM)
@@ -88,9 +89,23 @@ RunInfo info_of(Simulation<double, 2>& sim) {
     return {sim.particles().size(), projection ? sim.active_cells() : sim.active_blocks(), sim.stages()};
 }
 
+/// --affine-float: the runs keep C in single precision (SolverSettings::affine_float).
+bool affine_float = false;
+/// The default solver settings, but for --affine-float.
+SolverSettings base_settings() {
+    SolverSettings s;
+    s.affine_float = affine_float;
+    return s;
+}
+/// A scene of a study, with solver.affine_precision where --affine-float asks for it.
+AnyScene load_study(nlohmann::json scene, const std::string& file) {
+    if (affine_float) scene["solver"]["affine_precision"] = "float";
+    return load_scene_json(std::move(scene), file);
+}
+
 /// The solver settings of a method (its transfer and FLIP ratio), the rest default.
 SolverSettings settings_of(const Method& m) {
-    SolverSettings s;
+    SolverSettings s = base_settings();
     s.transfer = m.transfer;
     s.flip_ratio = m.flip;
     return s;
@@ -230,7 +245,7 @@ void column(bool quick) {
     };
     for (const Fluid f : {Fluid{"wc_K2e5", 2e5}, Fluid{"wc_K2e6", 2e6}, Fluid{"projection", 0}})
         for (double dx : dxs) {
-            SolverSettings s;
+            SolverSettings s = base_settings();
             if (f.K == 0) s.dt_max = 5e-3, s.cfl = 1;
             Simulation<double, 2> sim = test::box_simulation<2>(dx, Vec<double, 2>(0, -g), s, BoundaryMode::slip,
                                                                 Vec<double, 2>::Zero(), Vec<double, 2>(0.2, 0.5));
@@ -553,11 +568,21 @@ int main(int argc, char** argv) {
         std::fprintf(stderr,
                      "usage: matpoint_verify bar|disk|disks|column|wave|dambreak|standing|taylor_green|stability|added_mass|"
                      "floating|gate|collapse|bingham|all "
-                     "[--quick]\n");
+                     "[--quick] [--affine-float]\n");
         return 2;
     }
     const std::string what = argv[1];
-    const bool quick = argc > 2 && std::strcmp(argv[2], "--quick") == 0;
+    bool quick = false;
+    for (int a = 2; a < argc; ++a) {
+        if (std::strcmp(argv[a], "--quick") == 0)
+            quick = true;
+        else if (std::strcmp(argv[a], "--affine-float") == 0)
+            affine_float = true;
+        else {
+            std::fprintf(stderr, "matpoint_verify: unknown option %s\n", argv[a]);
+            return 2;
+        }
+    }
     try {
         if (what == "bar" || what == "all") bar(quick);
         if (what == "disk" || what == "all") disk(quick);

@@ -24,7 +24,7 @@ void collapse(bool quick) {
     for (double a : ratios)
         for (int cells : resolutions) {
             const double side = 0.1, L0 = a < 1 ? side / a : side, H0 = a * L0, dx = side / cells;
-            auto scene = load_scene_json(test::column_collapse(a, L0, dx), MATPOINT_SOURCE_DIR "/scenes/verify.json");
+            auto scene = load_study(test::column_collapse(a, L0, dx), MATPOINT_SOURCE_DIR "/scenes/verify.json");
             Simulation<double, 2>& sim = *std::get<LoadedScene<2, double>>(scene).sim;
             const auto t0 = std::chrono::steady_clock::now();
             // To rest: every particle slower than 1 cm/s (checked every 0.1 s), at most 3 s.
@@ -52,7 +52,7 @@ void bingham(bool quick) {
         const double dx = R / cells;
         double drop_at_rest = 0;
         for (double theta : {20.0, 60.0}) {
-            auto scene = load_scene_json(test::bingham_channel(theta, dx), MATPOINT_SOURCE_DIR "/scenes/verify.json");
+            auto scene = load_study(test::bingham_channel(theta, dx), MATPOINT_SOURCE_DIR "/scenes/verify.json");
             Simulation<double, 2>& sim = *std::get<LoadedScene<2, double>>(scene).sim;
             const std::vector<Vec<double, 2>> x0 = test::positions_by_id(sim);
             const auto t0 = std::chrono::steady_clock::now();

@@ -86,3 +86,53 @@ TEST_CASE("sparse grid: the re-sort after particles change block equals a stable
         CHECK(same);
     }
 }
+
+// A re-sort after a few particles moved: one block emptied entirely, a mover into a block no
+// particle held, the order a stable sort's, and the scratch the sort keeps between steps in
+// proportion to the movers and the blocks (SparseGrid::rebuild), not to the particles.
+TEST_CASE("sparse grid: a re-sort empties and creates blocks, and keeps no array per particle", "[grid][2d]") {
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> u(0.0, 0.5);
+    ParticleSet<double, 2> p;
+    for (int k = 0; k < 20000; ++k) p.push_back(Vec<double, 2>(u(rng), u(rng)), Vec<double, 2>::Zero(), 1, 1, 0, 0);
+    SparseGrid<double, 2> grid(Vec<double, 2>::Zero(), 0.01);
+    grid.rebuild(p, QuadraticKernel{}, false);
+    const auto blocks_before = grid.particle_blocks();
+    // Every particle of the 3rd block to (0.9, 0.9), where no block was, and 7 others one block on.
+    const auto emptied = blocks_before[2];
+    const IVec<2> emptied_coords = grid.particle_block_coords(2);
+    for (std::uint32_t i = emptied.begin; i < emptied.end; ++i) p.x[i] = Vec<double, 2>(0.9, 0.9);
+    for (std::size_t i = 100; i < 20000; i += 2800)
+        if (i < emptied.begin || i >= emptied.end) p.x[i] += Vec<double, 2>(0.04, 0);
+    std::vector<std::size_t> order(p.size());
+    std::iota(order.begin(), order.end(), std::size_t(0));
+    auto key = [&](std::size_t i) { return morton_encode<2>(grid.particle_block(p.x[i], QuadraticKernel{})); };
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return key(a) < key(b); });
+    std::size_t distinct = 1;  // the blocks the particles are in now
+    for (std::size_t k = 1; k < p.size(); ++k) distinct += key(order[k]) != key(order[k - 1]);
+    const ParticleSet<double, 2> before = p;
+    grid.rebuild(p, QuadraticKernel{}, false);
+    bool same = true;
+    for (std::size_t k = 0; k < p.size(); ++k) same = same && p.x[k] == before.x[order[k]] && p.id[k] == before.id[order[k]];
+    CHECK(same);
+    const auto& blocks = grid.particle_blocks();
+    CHECK(blocks.size() == distinct);
+    bool emptied_gone = true, new_there = false;
+    for (std::size_t pb = 0; pb < blocks.size(); ++pb) {
+        emptied_gone = emptied_gone && grid.particle_block_coords(pb) != emptied_coords;
+        new_there = new_there || grid.particle_block_coords(pb) == grid.particle_block(Vec<double, 2>(0.9, 0.9), QuadraticKernel{});
+    }
+    CHECK(emptied_gone);
+    CHECK(new_there);
+    CHECK(blocks.back().end == p.size());
+    for (std::size_t pb = 0; pb < blocks.size(); ++pb) {
+        CHECK(blocks[pb].end > blocks[pb].begin);
+        if (pb > 0) CHECK(morton_encode<2>(grid.particle_block_coords(pb)) > morton_encode<2>(grid.particle_block_coords(pb - 1)));
+        for (std::uint32_t i = blocks[pb].begin; i < blocks[pb].end; ++i)
+            same = same && grid.particle_block(p.x[i], QuadraticKernel{}) == grid.particle_block_coords(pb);
+    }
+    CHECK(same);
+    // The movers (a block's worth and 7) and a few tables per block: well under a byte per particle
+    // (the keyed sort held 12 bytes per particle while it ran; before, 13 stayed between steps).
+    CHECK(grid.sort_scratch_bytes() < p.size() / 2);
+}

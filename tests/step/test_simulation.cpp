@@ -2,6 +2,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <filesystem>
 #include <map>
 #include <stdexcept>
 #include <tbb/global_control.h>
@@ -9,7 +10,9 @@
 #include "../fluid_helpers.h"
 #include "../helpers.h"
 #include "matpoint/core/errors.h"
+#include "matpoint/distributed/particle_codec.h"
 #include "matpoint/geometry/shapes.h"
+#include "matpoint/io/checkpoint.h"
 #include "matpoint/scene/scene_loader.h"
 
 using namespace matpoint;
@@ -333,12 +336,16 @@ TEST_CASE("fluid particles keep J only: F is dropped when no material uses it", 
     CHECK(sim.particles().F.empty());
     CHECK(!sim.stores_F());
     CHECK(sim.totals().mass == m0);
-    // 3D double: x, v (24 each), m, J (8 each), C (72), material, body (4 each), id (8), sort (13).
+    // 3D double: x, v (24 each), m, J (8 each), C (72), material, body (4 each), id (8); the sort
+    // keeps no array per particle.
     CHECK(sim.stores_C());  // APIC carries C
-    CHECK(particle_bytes_per_particle<double, 3>(false) == 165);
-    CHECK(particle_bytes_per_particle<double, 3>(true) == 237);
+    CHECK(sim.bytes_per_particle() == 152);
+    CHECK(particle_bytes_per_particle<double, 3>(false) == 152);
+    CHECK(particle_bytes_per_particle<double, 3>(true) == 224);
     // PIC/FLIP with an inviscid fluid: only tr C (8 bytes instead of 72).
-    CHECK(particle_bytes_per_particle<double, 3>(false, false) == 101);
+    CHECK(particle_bytes_per_particle<double, 3>(false, false) == 88);
+    // solver.affine_precision = "float": C in 36 bytes.
+    CHECK(particle_bytes_per_particle<double, 3>(false, true, false, false, true) == 116);
 }
 
 TEST_CASE("fluid particles under PIC/FLIP keep tr C only, and move exactly as with the full C stored",
@@ -384,6 +391,72 @@ TEST_CASE("fluid particles under PIC/FLIP keep tr C only, and move exactly as wi
     }
     CHECK(same);
     CHECK(J_change > 1e-4);  // J did evolve from tr C: the comparison is not of untouched values
+}
+
+TEST_CASE("affine_precision float: an APIC liquid within float round-off of C in double; checkpoints and the codec keep it",
+          "[step][particles][io][2d]") {
+    // The same APIC water (moving into the left wall, gravity) with C in double and in float; the
+    // rounding enters P2G's affine momentum m C (x_i - x_p) only (the fused G2P pass updates J
+    // from the unrounded C), at 6e-8 relative, so after 150 steps the positions differ at round-off
+    // level (1e-9 m: 5e-8 dx), and not zero.
+    auto run = [](bool affine_float) {
+        SolverSettings s;
+        s.fixed_dt = 2e-4;
+        s.affine_float = affine_float;
+        Simulation<double, 2> sim = make_sim<2>(0.02, Vec<double, 2>(0, -9.81), s);
+        const int water = sim.add_material(
+            test::material_from<2>(R"({"model": "volumetric_fluid", "density": 1000, "bulk_modulus": 1e5})"));
+        test::add_body<2>(sim, "water", water, test::box<2>(Vec<double, 2>(0.1, 0.0), Vec<double, 2>(0.4, 0.25)), 4,
+                          Vec<double, 2>(-0.3, 0.1));
+        sim.start();
+        for (int k = 0; k < 150; ++k) sim.advance_one_step(s.fixed_dt);
+        return sim;
+    };
+    const Simulation<double, 2> d = run(false), f = run(true);
+    const auto& a = d.particles();
+    const auto& b = f.particles();
+    REQUIRE(b.C.empty());
+    REQUIRE(b.C_float.size() == b.size());
+    CHECK(f.bytes_per_particle() == d.bytes_per_particle() - 16);  // 2D: C in 16 bytes instead of 32
+    CHECK(f.totals().mass == d.totals().mass);
+    std::map<std::int64_t, std::size_t> where;
+    for (std::size_t i = 0; i < b.size(); ++i) where[b.id[i]] = i;
+    double dx_max = 0, dC_max = 0, C_max = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        const std::size_t k = where.at(a.id[i]);
+        dx_max = std::max(dx_max, (a.x[i] - b.x[k]).norm());
+        dC_max = std::max(dC_max, (a.C[i] - b.affine(k)).cwiseAbs().maxCoeff());
+        C_max = std::max(C_max, a.C[i].cwiseAbs().maxCoeff());
+    }
+    // Measured: 9e-12 m and 4e-8 of max |C| (float's rounding, 6e-8).
+    CHECK(dx_max > 0);
+    CHECK(dx_max < 1e-9);
+    CHECK(dC_max < 1e-6 * C_max);
+    CHECK(C_max > 1);  // the affine term is not negligible: the comparison tests it
+    // A checkpoint holds C_float bit for bit; a double run restored from it widens it exactly.
+    const std::string dir = (std::filesystem::temp_directory_path() / "matpoint_affine_float").string();
+    std::filesystem::create_directories(dir);
+    write_checkpoint(dir, 3, f.state());
+    SimulationState<double, 2> back;
+    int frame = 0;
+    read_checkpoint(dir, frame, back);
+    CHECK(frame == 3);
+    CHECK(back.particles.C.empty());
+    CHECK(back.particles.C_float == b.C_float);
+    Simulation<double, 2> widened = run(false);
+    widened.restore(back);
+    REQUIRE(widened.particles().C.size() == b.size());
+    for (std::size_t i = 0; i < b.size(); ++i) CHECK(widened.particles().C[i] == b.affine(i));
+    std::filesystem::remove_all(dir);
+    // The distributed runs' codec: C_float in 16 bytes in 2D, read back the same.
+    const ParticleCodec<double, 2> codec(false, true, false, false, true);
+    CHECK(codec.size() == ParticleCodec<double, 2>(false, true, false, false).size() - 16);
+    ParticleCodec<double, 2>::Bytes bytes;
+    for (std::size_t i = 0; i < b.size(); ++i) codec.append(bytes, b, i);
+    ParticleSet<double, 2> copy;
+    codec.read(bytes, copy);
+    CHECK(copy.C_float == b.C_float);
+    CHECK(copy.x == b.x);
 }
 
 TEST_CASE("precision: the float instantiation falls like the double one, scenes choose it", "[step][2d][3d]") {

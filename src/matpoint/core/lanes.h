@@ -91,6 +91,14 @@ template <class T, int dim, class At>
         for (int b = 0; b < dim; ++b) r.m[a][b] = lanes_from<T>([&](int k) { return M[at(k)](a, b); });
     return r;
 }
+/// The matrices M[at(0)], .., M[at(L - 1)] of scalar type S as lanes of T.
+template <class T, class S, int dim, class At>
+[[gnu::always_inline]] inline LaneMat<T, dim> load_lanes_as(const Mat<S, dim>* M, At&& at) {
+    LaneMat<T, dim> r;
+    for (int a = 0; a < dim; ++a)
+        for (int b = 0; b < dim; ++b) r.m[a][b] = lanes_from<T>([&](int k) { return T(M[at(k)](a, b)); });
+    return r;
+}
 /// The vectors V[at(0)], .., V[at(L - 1)] as lanes.
 template <class T, int dim, class At>
 [[gnu::always_inline]] inline LaneVec<T, dim> load_lanes(const Vec<T, dim>* V, At&& at) {

@@ -136,6 +136,9 @@ struct SolverSettings {
     /// step's P2G (the same bits either way). Off by default: slower or equal on the benchmarks
     /// here (README, Performance).
     bool g2p2g = false;
+    /// `solver.affine_precision` = "float": the particles keep C in single precision (APIC's
+    /// affine matrix, 36 bytes instead of 72 in 3D double; particle_set.h C_float).
+    bool affine_float = false;
 };
 
 /// The domain box and its walls, one mode and Coulomb friction per face: face 2 a is the wall at

@@ -16,13 +16,15 @@ class ParticleCodec {
 public:
     using Bytes = std::vector<char>;
     ParticleCodec() = default;
-    /// The layout of a set holding F, C (else div_v), a plastic state and a kept stress, or not.
-    ParticleCodec(bool F, bool C, bool plastic, bool tau) : m_F(F), m_C(C), m_plastic(plastic), m_tau(tau) {}
+    /// The layout of a set holding F, C (else div_v; C_float in place of C where C_float), a plastic
+    /// state and a kept stress, or not.
+    ParticleCodec(bool F, bool C, bool plastic, bool tau, bool C_float = false)
+        : m_F(F), m_C(C && !C_float), m_C_float(C && C_float), m_plastic(plastic), m_tau(tau) {}
 
     /// Bytes per particle.
     std::size_t size() const {
         return 2 * sizeof(Vec<T, dim>) + 2 * sizeof(T) + (m_F ? sizeof(Mat<T, dim>) : 0) +
-               (m_C ? sizeof(Mat<T, dim>) : sizeof(T)) + (m_plastic ? sizeof(T) : 0) + (m_tau ? sizeof(Mat<T, dim>) : 0) +
+               (m_C ? sizeof(Mat<T, dim>) : m_C_float ? sizeof(Mat<float, dim>) : sizeof(T)) + (m_plastic ? sizeof(T) : 0) + (m_tau ? sizeof(Mat<T, dim>) : 0) +
                2 * sizeof(std::int32_t) + sizeof(std::int64_t);
     }
 
@@ -43,6 +45,7 @@ public:
             p.m.push_back(get<T>(c)), p.J.push_back(get<T>(c));
             if (m_F) p.F.push_back(get<Mat<T, dim>>(c));
             if (m_C) p.C.push_back(get<Mat<T, dim>>(c));
+            else if (m_C_float) p.C_float.push_back(get<Mat<float, dim>>(c));
             else p.div_v.push_back(get<T>(c));
             if (m_plastic) p.plastic.push_back(get<T>(c));
             if (m_tau) p.tau.push_back(get<Mat<T, dim>>(c));
@@ -76,7 +79,7 @@ public:
 
     /// Empties every array (keeping their memory).
     static void clear(ParticleSet<T, dim>& p) {
-        p.x.clear(), p.v.clear(), p.m.clear(), p.F.clear(), p.J.clear(), p.C.clear(), p.div_v.clear();
+        p.x.clear(), p.v.clear(), p.m.clear(), p.F.clear(), p.J.clear(), p.C.clear(), p.C_float.clear(), p.div_v.clear();
         p.plastic.clear(), p.tau.clear(), p.material.clear(), p.body.clear(), p.id.clear();
     }
 
@@ -85,6 +88,7 @@ public:
         p.x.reserve(n), p.v.reserve(n), p.m.reserve(n), p.J.reserve(n), p.material.reserve(n), p.body.reserve(n), p.id.reserve(n);
         if (m_F) p.F.reserve(n);
         if (m_C) p.C.reserve(n);
+        else if (m_C_float) p.C_float.reserve(n);
         else p.div_v.reserve(n);
         if (m_plastic) p.plastic.reserve(n);
         if (m_tau) p.tau.reserve(n);
@@ -98,6 +102,7 @@ public:
         take(from.x, to.x), take(from.v, to.v), take(from.m, to.m), take(from.J, to.J);
         if (m_F) take(from.F, to.F);
         if (m_C) take(from.C, to.C);
+        else if (m_C_float) take(from.C_float, to.C_float);
         else take(from.div_v, to.div_v);
         if (m_plastic) take(from.plastic, to.plastic);
         if (m_tau) take(from.tau, to.tau);
@@ -111,6 +116,7 @@ private:
         f(p.x), f(p.v), f(p.m), f(p.J);
         if (m_F) f(p.F);
         if (m_C) f(p.C);
+        else if (m_C_float) f(p.C_float);
         else f(p.div_v);
         if (m_plastic) f(p.plastic);
         if (m_tau) f(p.tau);
@@ -120,6 +126,7 @@ private:
         put(c, p.x[i]), put(c, p.v[i]), put(c, p.m[i]), put(c, p.J[i]);
         if (m_F) put(c, p.F[i]);
         if (m_C) put(c, p.C[i]);
+        else if (m_C_float) put(c, p.C_float[i]);
         else put(c, p.div_v[i]);
         if (m_plastic) put(c, p.plastic[i]);
         if (m_tau) put(c, p.tau[i]);
@@ -137,7 +144,7 @@ private:
         c += sizeof(V);
         return v;
     }
-    bool m_F = true, m_C = true, m_plastic = false, m_tau = false;
+    bool m_F = true, m_C = true, m_C_float = false, m_plastic = false, m_tau = false;
 };
 
 }  // namespace matpoint

@@ -75,10 +75,12 @@ template <class Kernel, bool Flip, class T>
     const Pk f{s.frac[0], s.frac[0], s.frac[1], s.frac[1]};
     const Pk C = scale * (B + (-V) * f);
     Cg.col[0] = C;
-    if (with_C)
+    if (!with_C)
+        p.div_v[i] = C[0] + C[3];
+    else if (p.C_float.empty())
         store(C, p.C[i].data());  // column-major: the lanes' order
     else
-        p.div_v[i] = C[0] + C[3];
+        p.C_float[i] << float(C[0]), float(C[2]), float(C[1]), float(C[3]);
     if constexpr (Flip) dv = unpack<T, 2>(dvs);
 }
 
@@ -109,12 +111,16 @@ template <class Kernel, bool Flip, class T>
     v_pic = unpack<T, 3>(vp);
     const Pk k0 = scale * (c0 + (-s.frac[0]) * vp), k1 = scale * (c1 + (-s.frac[1]) * vp), k2 = scale * (c2 + (-s.frac[2]) * vp);
     Cg.col = {k0, k1, k2};
-    if (with_C) {
+    if (!with_C) {
+        p.div_v[i] = k0[0] + k1[1] + k2[2];
+    } else if (p.C_float.empty()) {
         p.C[i].col(0) = unpack<T, 3>(k0);
         p.C[i].col(1) = unpack<T, 3>(k1);
         p.C[i].col(2) = unpack<T, 3>(k2);
     } else {
-        p.div_v[i] = k0[0] + k1[1] + k2[2];
+        p.C_float[i].col(0) = unpack<T, 3>(k0).template cast<float>();
+        p.C_float[i].col(1) = unpack<T, 3>(k1).template cast<float>();
+        p.C_float[i].col(2) = unpack<T, 3>(k2).template cast<float>();
     }
     if constexpr (Flip) dv = unpack<T, 3>(dvs);
 }

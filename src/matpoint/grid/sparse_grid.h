@@ -11,7 +11,6 @@
 /// node, which makes a parallel scatter race-free and, processing each block's particles in order,
 /// bitwise deterministic for any thread count [Gao et al. 2018, as in Ziran].
 #include <algorithm>
-#include <atomic>
 #include <cstdint>
 #include <vector>
 
@@ -68,33 +67,36 @@ public:
 
     /// Sorts the particles by block (Morton order of the block of their stencil's first node),
     /// activates the blocks their stencils touch and clears the node data.
+    ///
+    /// Once the particles are sorted into blocks, a rebuild looks for the particles that left
+    /// their block. Most steps find none: the blocks, their neighbours and colours stay, and only
+    /// the node data is cleared. Otherwise the re-sort's work and scratch memory go with those
+    /// movers and the blocks, not with every particle (resort_movers). Only the first sort, and
+    /// one after the particle count changed, keys every particle (sort_all: 12 bytes each while
+    /// it runs, released after).
     template <class Kernel>
     void rebuild(ParticleSet<T, dim>& p, Kernel, bool keep_old_velocity) {
-        const std::size_t n = p.size();
-        // Most steps move no particle out of its block: then the blocks, their neighbours and
-        // colours stay as they are, and only the node data is cleared. Checking a particle against
-        // its block's coordinates costs a third of encoding and comparing its Morton key.
-        if (!m_particle_blocks.empty() && m_particle_blocks.back().end == n && blocks_unchanged(p, Kernel{})) {
-            clear_nodes(keep_old_velocity);
-            return;
-        }
-        m_particle_keys.resize(n);
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const auto& r) {
-            // Neighbours in storage share their block almost always: encode only on a change.
-            IVec<dim> last = IVec<dim>::Constant(-1);
-            std::uint64_t key = 0;
-            for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                const IVec<dim> b = particle_block(p.x[i], Kernel{});
-                if (b != last) key = morton_encode<dim>(b), last = b;
-                m_particle_keys[i] = key;
+        if (!m_particle_blocks.empty() && m_particle_blocks.back().end == p.size()) {
+            find_movers(p, Kernel{});
+            if (m_movers.empty()) {
+                clear_nodes(keep_old_velocity);
+                return;
             }
-        });
-        // The sort is skipped entirely when no particle changed block.
-        const bool sorted = std::is_sorted(m_particle_keys.begin(), m_particle_keys.end());
-        if (!sorted) sort_by_block(p);
-        find_particle_blocks(p, Kernel{}, sorted);
+            resort_movers(p);
+        } else {
+            sort_all(p, Kernel{});
+        }
+        find_particle_blocks(p, Kernel{});
         activate_blocks();
         clear_nodes(keep_old_velocity);
+    }
+    /// Bytes the sort keeps between rebuilds, in all (the movers of the last re-sort and the
+    /// per-block tables; no array per particle).
+    std::size_t sort_scratch_bytes() const {
+        return m_movers.capacity() * sizeof(Mover) + (m_aside.capacity() + m_dest.capacity()) * sizeof(std::uint32_t) +
+               m_slides.capacity() * sizeof(typename ParticleSet<T, dim>::Slide) +
+               (m_count.capacity() + m_mover_offset.capacity() + m_block_slot.capacity()) * sizeof(std::uint32_t) +
+               m_run_keys.capacity() * sizeof(std::uint64_t);
     }
 
     /// Block coordinates of the particle at x for Kernel.
@@ -290,91 +292,158 @@ public:
     const std::vector<Vec<T, dim>>& old_velocity() const { return m_old_velocity; }
 
 private:
-    /// Stable counting sort by block: the keys of the runs (few: the blocks of the last step and
-    /// the ones particles moved into) are sorted and made unique, each particle finds its block
-    /// by binary search, and a prefix sum places it. O(N) and deterministic.
-    void sort_by_block(ParticleSet<T, dim>& p) {
+    /// A particle that left the particle block it was sorted into: its index, the key of its
+    /// block now and that key's slot among the re-sort's run keys.
+    struct Mover {
+        std::uint32_t index, slot;
+        std::uint64_t key;
+    };
+
+    /// The first sort, or one after the particle count changed: a stable counting sort of every
+    /// particle by its block's key. The keys of the runs (few: particles created together lie
+    /// together) are sorted and made unique, each particle finds its slot by binary search, and a
+    /// prefix sum places it. O(N) and deterministic. Leaves m_count[s] = the end of slot s.
+    template <class Kernel>
+    void sort_all(ParticleSet<T, dim>& p, Kernel) {
         const std::size_t n = p.size();
-        // Where the particles were sorted into these blocks before (the same particles), those
-        // that stayed in their block keep their order (slide_particles).
-        const bool slide = !m_particle_blocks.empty() && m_particle_blocks.back().end == n;
-        if (slide) mark_moved(p);
+        std::vector<std::uint64_t> keys(n);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const auto& r) {
+            // Neighbours in storage share their block almost always: encode only on a change.
+            IVec<dim> last = IVec<dim>::Constant(-1);
+            std::uint64_t key = 0;
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                const IVec<dim> b = particle_block(p.x[i], Kernel{});
+                if (b != last) key = morton_encode<dim>(b), last = b;
+                keys[i] = key;
+            }
+        });
+        m_count.clear();
+        if (std::is_sorted(keys.begin(), keys.end())) {
+            for (std::size_t i = 1; i <= n; ++i)
+                if (i == n || keys[i] != keys[i - 1]) m_count.push_back(std::uint32_t(i));
+            return;
+        }
         m_run_keys.clear();
         for (std::size_t i = 0; i < n; ++i)
-            if (i == 0 || m_particle_keys[i] != m_particle_keys[i - 1]) m_run_keys.push_back(m_particle_keys[i]);
+            if (i == 0 || keys[i] != keys[i - 1]) m_run_keys.push_back(keys[i]);
         std::sort(m_run_keys.begin(), m_run_keys.end());
         m_run_keys.erase(std::unique(m_run_keys.begin(), m_run_keys.end()), m_run_keys.end());
-        // The particle keys become their block slots (so no second array is needed).
+        m_run_keys.shrink_to_fit();  // an unsorted set's runs may be nearly one per particle
+        std::vector<std::uint32_t> slot(n);
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const auto& r) {
-            for (std::size_t i = r.begin(); i != r.end(); ++i)
-                m_particle_keys[i] = std::uint64_t(
-                    std::lower_bound(m_run_keys.begin(), m_run_keys.end(), m_particle_keys[i]) - m_run_keys.begin());
+            for (std::size_t i = r.begin(); i != r.end(); ++i) slot[i] = slot_of(keys[i]);
         });
+        keys = {};
         m_count.assign(m_run_keys.size() + 1, 0);
-        for (std::size_t i = 0; i < n; ++i) ++m_count[m_particle_keys[i] + 1];
+        for (std::size_t i = 0; i < n; ++i) ++m_count[slot[i] + 1];
         for (std::size_t b = 1; b < m_count.size(); ++b) m_count[b] += m_count[b - 1];
-        // Sliding takes the new index of each particle, permute() the old index at each place
-        // (one array either way).
-        m_perm.resize(n);
-        if (slide) {
-            for (std::size_t i = 0; i < n; ++i) m_perm[i] = m_count[m_particle_keys[i]]++;
-            slide_particles(p);
-        } else {
-            for (std::size_t i = 0; i < n; ++i) m_perm[m_count[m_particle_keys[i]]++] = std::uint32_t(i);
-            p.permute(m_perm, m_visited);
+        std::vector<std::uint32_t> perm(n);  // the old index of each place, for permute()
+        for (std::size_t i = 0; i < n; ++i) perm[m_count[slot[i]]++] = std::uint32_t(i);
+        m_count.pop_back();
+        slot = {};
+        p.permute(perm);
+        ++m_reorders;
+    }
+    std::uint32_t slot_of(std::uint64_t key) const {
+        return std::uint32_t(std::lower_bound(m_run_keys.begin(), m_run_keys.end(), key) - m_run_keys.begin());
+    }
+
+    /// m_movers: the particles (in storage order) whose block is not the particle block they
+    /// were sorted into, with their block's key now. Two passes over the blocks: count, then
+    /// (only where a block has movers) list. Checking a particle against its block's coordinates
+    /// costs a third of encoding and comparing its Morton key.
+    template <class Kernel>
+    void find_movers(const ParticleSet<T, dim>& p, Kernel) {
+        const std::size_t nb = m_particle_blocks.size();
+        m_mover_offset.assign(nb + 1, 0);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb), [&](const auto& r) {
+            for (std::size_t pb = r.begin(); pb != r.end(); ++pb) {
+                const IVec<dim>& b = m_particle_block_coords[pb];
+                std::uint32_t count = 0;
+                for (std::uint32_t i = m_particle_blocks[pb].begin; i < m_particle_blocks[pb].end; ++i)
+                    count += particle_block(p.x[i], Kernel{}) != b;
+                m_mover_offset[pb + 1] = count;
+            }
+        });
+        for (std::size_t pb = 0; pb < nb; ++pb) m_mover_offset[pb + 1] += m_mover_offset[pb];
+        m_movers.resize(m_mover_offset[nb]);
+        if (m_movers.empty()) return;
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb), [&](const auto& r) {
+            for (std::size_t pb = r.begin(); pb != r.end(); ++pb) {
+                std::uint32_t k = m_mover_offset[pb];
+                if (k == m_mover_offset[pb + 1]) continue;
+                for (std::uint32_t i = m_particle_blocks[pb].begin; i < m_particle_blocks[pb].end; ++i) {
+                    const IVec<dim> b = particle_block(p.x[i], Kernel{});
+                    if (b != m_particle_block_coords[pb]) m_movers[k++] = {i, 0, morton_encode<dim>(b)};
+                }
+            }
+        });
+    }
+
+    /// The stable re-sort by block when only m_movers left their blocks (the same order as
+    /// sort_all's): the slots are the blocks that keep a particle and the movers' new blocks; the
+    /// particles that stayed are placed run by run, keeping their order, and the movers one by
+    /// one, in storage order (ParticleSet::permute_sliding). O(blocks + movers) besides the copy.
+    /// Leaves m_count[s] = the end of slot s.
+    void resort_movers(ParticleSet<T, dim>& p) {
+        const std::size_t nb = m_particle_blocks.size();
+        auto stays = [&](std::size_t pb) {
+            return m_particle_blocks[pb].end - m_particle_blocks[pb].begin - (m_mover_offset[pb + 1] - m_mover_offset[pb]);
+        };
+        m_run_keys.clear();
+        for (std::size_t pb = 0; pb < nb; ++pb)
+            if (stays(pb) > 0) m_run_keys.push_back(morton_encode<dim>(m_particle_block_coords[pb]));
+        for (const Mover& q : m_movers) m_run_keys.push_back(q.key);
+        std::sort(m_run_keys.begin(), m_run_keys.end());
+        m_run_keys.erase(std::unique(m_run_keys.begin(), m_run_keys.end()), m_run_keys.end());
+        m_count.assign(m_run_keys.size() + 1, 0);
+        m_block_slot.resize(nb);
+        for (std::size_t pb = 0; pb < nb; ++pb)
+            if (stays(pb) > 0) m_count[(m_block_slot[pb] = slot_of(morton_encode<dim>(m_particle_block_coords[pb]))) + 1] += stays(pb);
+        for (Mover& q : m_movers) ++m_count[(q.slot = slot_of(q.key)) + 1];
+        for (std::size_t s = 1; s < m_count.size(); ++s) m_count[s] += m_count[s - 1];
+        m_slides.clear(), m_aside.clear(), m_dest.clear();
+        bool reordered = false;
+        std::size_t k = 0;  // the next mover
+        for (std::size_t pb = 0; pb < nb; ++pb) {
+            const std::uint32_t end = m_particle_blocks[pb].end;
+            for (std::uint32_t i = m_particle_blocks[pb].begin; i < end;) {
+                const std::uint32_t stop = k < m_movers.size() && m_movers[k].index < end ? m_movers[k].index : end;
+                if (stop > i) {  // [i, stop) stayed: one run
+                    const std::uint32_t to = m_count[m_block_slot[pb]];
+                    m_count[m_block_slot[pb]] += stop - i;
+                    auto& run = m_slides;  // extends the last run where it continues it at both ends
+                    if (!run.empty() && run.back().begin + run.back().size == i && run.back().to + run.back().size == to)
+                        run.back().size += stop - i;
+                    else
+                        run.push_back({i, stop - i, to});
+                    reordered |= to != i;
+                    i = stop;
+                }
+                if (i < end) {  // i is mover k
+                    m_aside.push_back(i);
+                    m_dest.push_back(m_count[m_movers[k++].slot]++);
+                    reordered |= m_dest.back() != i;
+                    ++i;
+                }
+            }
         }
+        m_count.pop_back();
+        if (!reordered) return;
+        p.permute_sliding(m_slides, m_aside, m_dest);
         ++m_reorders;
     }
 
-    /// m_visited[i] = 1 for the particles whose block (m_particle_keys, before sort_by_block turns
-    /// them into slots) is not the particle block they were sorted into last time.
-    void mark_moved(const ParticleSet<T, dim>& p) {
-        m_visited.assign(p.size(), 0);
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, m_particle_blocks.size()), [&](const auto& r) {
-            for (std::size_t pb = r.begin(); pb != r.end(); ++pb) {
-                const std::uint64_t key = morton_encode<dim>(m_particle_block_coords[pb]);
-                for (std::uint32_t i = m_particle_blocks[pb].begin; i < m_particle_blocks[pb].end; ++i)
-                    m_visited[i] = m_particle_keys[i] != key;
-            }
-        });
-    }
-    /// The re-sort's permutation (m_perm: the new index of each particle) applied as runs of particles that kept their block and
-    /// their order, plus the few that moved (ParticleSet::permute_sliding).
-    void slide_particles(ParticleSet<T, dim>& p) {
-        const std::size_t n = p.size();
-        m_slides.clear();
-        m_aside.clear();
-        for (std::uint32_t i = 0; i < n; ++i) {
-            if (m_visited[i]) {
-                m_aside.push_back(i);
-                continue;
-            }
-            auto& run = m_slides;  // extend the last run where i continues it at both ends
-            if (!run.empty() && run.back().begin + run.back().size == i && run.back().to + run.back().size == m_perm[i])
-                ++run.back().size;
-            else
-                run.push_back({i, 1, m_perm[i]});
-        }
-        p.permute_sliding(m_slides, m_aside, m_perm);
-    }
-
-    /// The particle blocks: one per distinct key, in Morton order (sorted: the keys were in order
-    /// already; else sort_by_block's placing turned each block's start into its end).
+    /// The particle blocks, in Morton order, from the sort's block ends m_count.
     template <class Kernel>
-    void find_particle_blocks(const ParticleSet<T, dim>& p, Kernel, bool sorted) {
-        const std::size_t n = p.size();
+    void find_particle_blocks(const ParticleSet<T, dim>& p, Kernel) {
         m_particle_blocks.clear();
         m_particle_block_coords.clear();
-        for (std::size_t i = 0; i < n;) {
-            std::size_t j = i + 1;
-            if (sorted) {
-                while (j < n && m_particle_keys[j] == m_particle_keys[i]) ++j;
-            } else {
-                j = m_count[m_particle_blocks.size()];
-            }
-            m_particle_blocks.push_back({std::uint32_t(i), std::uint32_t(j), -1});
-            m_particle_block_coords.push_back(particle_block(p.x[i], Kernel{}));
-            i = j;
+        std::uint32_t begin = 0;
+        for (std::uint32_t end : m_count) {
+            m_particle_blocks.push_back({begin, end, -1});
+            m_particle_block_coords.push_back(particle_block(p.x[begin], Kernel{}));
+            begin = end;
         }
     }
 
@@ -412,21 +481,6 @@ private:
         }
     }
 
-    /// True when every particle still lies in the block rebuild() last placed it in.
-    template <class Kernel>
-    bool blocks_unchanged(const ParticleSet<T, dim>& p, Kernel) const {
-        std::atomic<bool> moved{false};
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, m_particle_blocks.size()), [&](const auto& r) {
-            for (std::size_t pb = r.begin(); pb != r.end() && !moved.load(std::memory_order_relaxed); ++pb) {
-                const IVec<dim>& b = m_particle_block_coords[pb];
-                bool same = true;
-                for (std::uint32_t i = m_particle_blocks[pb].begin; i < m_particle_blocks[pb].end; ++i)
-                    same &= particle_block(p.x[i], Kernel{}) == b;
-                if (!same) moved.store(true, std::memory_order_relaxed);
-            }
-        });
-        return !moved.load();
-    }
     void clear_nodes(bool keep_old_velocity) {
         const std::size_t nodes = m_keys.size() * nodes_per_block;
         m_mass.assign(nodes, T(0));
@@ -449,10 +503,11 @@ private:
     Vec<T, dim> m_origin = Vec<T, dim>::Zero();
     T m_dx = T(1), m_inv_dx = T(1);
 
-    std::vector<std::uint64_t> m_particle_keys;  ///< Morton key of each particle's block
+    // The sort (rebuild): run keys, per slot the end of its particles, the movers and their
+    // destinations, the runs that stayed; per particle block its movers' offset and its slot.
     std::vector<std::uint64_t> m_run_keys;
-    std::vector<std::uint32_t> m_count, m_perm, m_aside;
-    std::vector<std::uint8_t> m_visited;  // permute()'s flags, or mark_moved's
+    std::vector<std::uint32_t> m_count, m_aside, m_dest, m_mover_offset, m_block_slot;
+    std::vector<Mover> m_movers;
     std::vector<typename ParticleSet<T, dim>::Slide> m_slides;
     std::size_t m_reorders = 0, m_activations = 0;
     std::vector<ParticleBlock> m_particle_blocks;

@@ -70,6 +70,7 @@ void write_checkpoint(const std::string& dir, int frame, const SimulationState<T
             write_dataset(file, "F", native<T>(), p.F.data(), p.F.size(), dd, where);
             write_dataset(file, "J", native<T>(), p.J.data(), n, 0, where);
             write_dataset(file, "C", native<T>(), p.C.data(), p.C.size(), dd, where);
+            write_dataset(file, "C_float", H5T_NATIVE_FLOAT, p.C_float.data(), p.C_float.size(), dd, where);
             write_dataset(file, "div_v", native<T>(), p.div_v.data(), p.div_v.size(), 0, where);
             write_dataset(file, "plastic", native<T>(), p.plastic.data(), p.plastic.size(), 0, where);
             write_dataset(file, "tau", native<T>(), p.tau.data(), p.tau.size(), dd, where);
@@ -118,14 +119,18 @@ void read_checkpoint(const std::string& dir, int& frame, SimulationState<T, dim>
     const std::size_t n = dataset_size(file, "m", where), F_values = dataset_size(file, "F", where);
     if (F_values != 0 && F_values != n * dim * dim) throw IoError(where + ": dataset F has the wrong size");
     const std::size_t nF = F_values ? n : 0;
-    // C, or only its trace div_v (particle_set.h); checkpoints before div_v always hold C.
+    // C, C in single precision, or only its trace div_v (particle_set.h); checkpoints before div_v
+    // always hold C, those before C_float have none.
     const std::size_t C_values = dataset_size(file, "C", where);
     if (C_values != 0 && C_values != n * dim * dim) throw IoError(where + ": dataset C has the wrong size");
-    const std::size_t nC = C_values || n == 0 ? n : 0;
-    if (nC == 0 && (H5Lexists(file, "div_v", H5P_DEFAULT) <= 0 || dataset_size(file, "div_v", where) != n))
+    const std::size_t Cf_values = H5Lexists(file, "C_float", H5P_DEFAULT) > 0 ? dataset_size(file, "C_float", where) : 0;
+    if (Cf_values != 0 && (Cf_values != n * dim * dim || C_values != 0))
+        throw IoError(where + ": dataset C_float has the wrong size, or C is stored too");
+    const std::size_t nC = C_values || (n == 0 && !Cf_values) ? n : 0, nCf = Cf_values ? n : 0;
+    if (nC == 0 && nCf == 0 && (H5Lexists(file, "div_v", H5P_DEFAULT) <= 0 || dataset_size(file, "div_v", where) != n))
         throw IoError(where + ": holds neither C nor div_v for every particle");
-    p.x.resize(n), p.v.resize(n), p.m.resize(n), p.F.resize(nF), p.J.resize(n), p.C.resize(nC);
-    p.div_v.resize(n - nC);
+    p.x.resize(n), p.v.resize(n), p.m.resize(n), p.F.resize(nF), p.J.resize(n), p.C.resize(nC), p.C_float.resize(nCf);
+    p.div_v.resize(n - nC - nCf);
     // The plastic models' state (particle_set.h): n values or none; absent in checkpoints before it.
     const std::size_t n_plastic = H5Lexists(file, "plastic", H5P_DEFAULT) > 0 ? dataset_size(file, "plastic", where) : 0;
     if (n_plastic != 0 && n_plastic != n) throw IoError(where + ": dataset plastic has the wrong size");
@@ -141,7 +146,8 @@ void read_checkpoint(const std::string& dir, int& frame, SimulationState<T, dim>
     read_dataset_into(file, "F", native<T>(), p.F.data(), nF * dim * dim, where);
     read_dataset_into(file, "J", native<T>(), p.J.data(), n, where);
     read_dataset_into(file, "C", native<T>(), p.C.data(), nC * dim * dim, where);
-    if (nC == 0) read_dataset_into(file, "div_v", native<T>(), p.div_v.data(), n, where);
+    if (nCf) read_dataset_into(file, "C_float", H5T_NATIVE_FLOAT, p.C_float.data(), nCf * dim * dim, where);
+    if (nC == 0 && nCf == 0) read_dataset_into(file, "div_v", native<T>(), p.div_v.data(), n, where);
     if (n_plastic) read_dataset_into(file, "plastic", native<T>(), p.plastic.data(), n_plastic, where);
     if (tau_values) read_dataset_into(file, "tau", native<T>(), p.tau.data(), tau_values, where);
     read_dataset_into(file, "material", H5T_NATIVE_INT32, p.material.data(), n, where);

@@ -42,28 +42,32 @@ struct FixedCorotated {
         tau.diagonal().array() += lambda * (J - T(1)) * J;
         return tau;
     }
-    /// kirchhoff() for a batch of particles (core/lanes.h). 2D: the closed-form rotation of
-    /// closest_rotation lane by lane. 3D has no lane-batched SVD yet: the caller's per-particle
-    /// fallback (materials/lane_stress.h) calls kirchhoff().
-    [[gnu::always_inline]] LaneMat<T, dim> kirchhoff_lanes(const LaneMat<T, dim>& F, Lanes<T> J, const LaneMat<T, dim>&) const
-        requires(dim == 2)
-    {
-        const Lanes<T> x = F(0, 0) + F(1, 1), y = F(1, 0) - F(0, 1);
-        const Lanes<T> r2 = x * x + y * y;
-        const LaneMask<T> zero = r2 == T(0);
-        const Lanes<T> inv_r = T(1) / lanes_sqrt<T>(zero ? broadcast<T>(T(1)) : r2);
-        const Lanes<T> c = zero ? broadcast<T>(T(1)) : x * inv_r, s = zero ? Lanes<T>{} : y * inv_r;
-        LaneMat<T, 2> D;  // 2 mu (F - R)
-        D(0, 0) = T(2) * mu * (F(0, 0) - c);
-        D(0, 1) = T(2) * mu * (F(0, 1) + s);
-        D(1, 0) = T(2) * mu * (F(1, 0) - s);
-        D(1, 1) = T(2) * mu * (F(1, 1) - c);
-        LaneMat<T, 2> tau;
-        for (int r = 0; r < 2; ++r)
-            for (int k = 0; k < 2; ++k) tau(r, k) = D(r, 0) * F(k, 0) + D(r, 1) * F(k, 1);
+    /// kirchhoff() for a batch of particles (core/lanes.h): the rotation of every lane at once,
+    /// 2D in closed form (closest_rotation's), 3D by the polar iteration of closest_rotation_lanes.
+    [[gnu::always_inline]] LaneMat<T, dim> kirchhoff_lanes(const LaneMat<T, dim>& F, Lanes<T> J, const LaneMat<T, dim>&) const {
+        LaneMat<T, dim> R;
+        if constexpr (dim == 2) {
+            const Lanes<T> x = F(0, 0) + F(1, 1), y = F(1, 0) - F(0, 1);
+            const Lanes<T> r2 = x * x + y * y;
+            const LaneMask<T> zero = r2 == T(0);
+            const Lanes<T> inv_r = T(1) / lanes_sqrt<T>(zero ? broadcast<T>(T(1)) : r2);
+            const Lanes<T> c = zero ? broadcast<T>(T(1)) : x * inv_r, s = zero ? Lanes<T>{} : y * inv_r;
+            R(0, 0) = c, R(0, 1) = -s, R(1, 0) = s, R(1, 1) = c;
+        } else {
+            R = closest_rotation_lanes<T>(F);
+        }
+        LaneMat<T, dim> D;  // 2 mu (F - R)
+        for (int r = 0; r < dim; ++r)
+            for (int c = 0; c < dim; ++c) D(r, c) = T(2) * mu * (F(r, c) - R(r, c));
+        LaneMat<T, dim> tau;
+        for (int r = 0; r < dim; ++r)
+            for (int k = 0; k < dim; ++k) {
+                Lanes<T> t = D(r, 0) * F(k, 0);
+                for (int c = 1; c < dim; ++c) t += D(r, c) * F(k, c);
+                tau(r, k) = t;
+            }
         const Lanes<T> diagonal = lambda * (J - T(1)) * J;
-        tau(0, 0) += diagonal;
-        tau(1, 1) += diagonal;
+        for (int a = 0; a < dim; ++a) tau(a, a) += diagonal;
         return tau;
     }
     T small_strain_lambda() const { return lambda; }

@@ -106,7 +106,7 @@ template <class Kernel, bool KeepOld, class T, int dim, class Model>
     // C is stored where APIC, F or a viscous stress needs it (else zero here: an inviscid
     // fluid's stress ignores it).
     LaneMat<T, dim> Cp{};
-    if (with_C) Cp = load_lanes<T, dim>(p.C.data(), at);
+    if (with_C) Cp = p.C_float.empty() ? load_lanes<T, dim>(p.C.data(), at) : load_lanes_as<T>(p.C_float.data(), at);
     const LaneMat<T, dim> stress = batch_stress(model, p, at, mp, Cp, dt_over_rho);
     const Lanes<T> q_apic = apic ? mp * grid.dx() : Lanes<T>{};
     const T q_force = T(Kernel::inertia_inverse) * grid.inv_dx();
@@ -161,7 +161,7 @@ template <class Kernel, bool KeepOld, class T, int dim, class Model>
                  std::size_t pb, bool apic, bool with_C, Pack4<T>* node, Pack4<T>* old) {
     const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
     const T mp = p.m[i];
-    const Mat<T, dim> Cp = with_C ? p.C[i] : Mat<T, dim>::Zero();
+    const Mat<T, dim> Cp = with_C ? p.affine(i) : Mat<T, dim>::Zero();
     Mat<T, dim> stress;
     if constexpr (keeps_stress<Model>())
         stress = (-dt_over_rho * mp) * p.tau[i];

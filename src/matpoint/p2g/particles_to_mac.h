@@ -32,8 +32,9 @@ namespace p2mac_detail {
 template <class Kernel, class T, int dim, class Visit>
 void scatter_particle(const ParticleSet<T, dim>& p, std::size_t i, bool apic, MacGrid<T, dim>& mac, Visit&& visit) {
     const T mp = p.m[i], dx = mac.dx();
+    const Mat<T, dim> C = apic ? p.affine(i) : Mat<T, dim>::Zero();  // APIC stores C
     for (int a = 0; a < dim; ++a) {
-        const Vec<T, dim> c = apic ? Vec<T, dim>(p.C[i].row(a).transpose()) : Vec<T, dim>::Zero();  // APIC stores C
+        const Vec<T, dim> c = C.row(a).transpose();
         const T va = p.v[i][a];
         visit(face_lattice_position(mac, p.x[i], a), [&](std::size_t f, T w, const Vec<T, dim>& offset, const IVec<dim>&, const auto&) {
             mac.weight[a][f] += w * mp;
@@ -53,10 +54,11 @@ void scatter_window(const ParticleSet<T, dim>& p, std::size_t i, bool apic, MacG
     constexpr int S = Kernel::support, Wd = MacWindow<dim>::width;
     const T mp = p.m[i], dx = mac.dx();
     const MacStencils<Kernel, T, dim> s(mac, p.x[i]);
+    const Mat<T, dim> C = apic ? p.affine(i) : Mat<T, dim>::Zero();  // APIC stores C
     for (int a = 0; a < dim; ++a) {
         const int start = s.window_start(window, a);
         if (start < 0) {  // outside the window: the look-up
-            const Vec<T, dim> c = apic ? Vec<T, dim>(p.C[i].row(a).transpose()) : Vec<T, dim>::Zero();
+            const Vec<T, dim> c = C.row(a).transpose();
             const T va = p.v[i][a];
             for_each_lattice_node<Kernel>(mac, face_lattice_position(mac, p.x[i], a),
                                           [&](std::size_t f, T w, const Vec<T, dim>& offset, const IVec<dim>&, const auto&) {
@@ -68,7 +70,7 @@ void scatter_window(const ParticleSet<T, dim>& p, std::size_t i, bool apic, MacG
         std::array<T, dim> slope{};  // dx c_ab per axis b
         T v0 = p.v[i][a];
         if (apic)
-            for (int b = 0; b < dim; ++b) slope[std::size_t(b)] = dx * p.C[i](a, b), v0 -= slope[std::size_t(b)] * s.fraction(a, b);
+            for (int b = 0; b < dim; ++b) slope[std::size_t(b)] = dx * C(a, b), v0 -= slope[std::size_t(b)] * s.fraction(a, b);
         T* m = mass.v[std::size_t(a)].data() + start;
         T* mu = momentum.v[std::size_t(a)].data() + start;
         const std::array<T, S>& w0 = s.weights(a, 0);

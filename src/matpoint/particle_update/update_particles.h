@@ -142,7 +142,7 @@ ParticleCheck update_particles(ParticleSet<T, dim>& p, const std::vector<Materia
                 auto run = updater.run(pb, model, mat);
                 for (std::uint32_t i = i0; i < i1; ++i) {
                     if constexpr (std::decay_t<decltype(model)>::uses_F)
-                        run(i, p.C[i]);
+                        run(i, p.affine(i));
                     else
                         run(i, Mat<T, dim>::Zero());  // not read: J's update takes tr C from the particle
                 }

@@ -4,6 +4,7 @@
 #include <cstdint>
 
 #include <numeric>
+#include <type_traits>
 #include <vector>
 
 #include "matpoint/core/parallel.h"
@@ -21,7 +22,10 @@ namespace matpoint {
 /// the F array is dropped (empty) before the first step. Likewise C: only APIC, F's update and
 /// viscous stress need the whole velocity gradient; otherwise (PIC or FLIP with inviscid fluids)
 /// C is dropped before the first step and div_v = tr C [1/s], all that J's update reads, is kept
-/// instead (3D double: 72 bytes -> 8). Exactly one of C and div_v has size() entries.
+/// instead (3D double: 72 bytes -> 8). C_float: C in single precision instead (solver.affine_precision
+/// = "float", double scenes: 72 bytes -> 36), what P2G's APIC term and a viscous stress read, rounded
+/// once per step; F's and J's update in the fused G2P pass use the unrounded value. Exactly one of C,
+/// C_float and div_v has size() entries; affine(i) reads C from either.
 ///
 /// plastic: the one scalar per particle a plastic model keeps (materials/plasticity.h: J_p for
 /// snow, the volume correction of sand, the plastic strain of von Mises), with F then the
@@ -37,6 +41,7 @@ struct ParticleSet {
     std::vector<Mat<T, dim>> F;
     std::vector<T> J;
     std::vector<Mat<T, dim>> C;
+    std::vector<Mat<float, dim>> C_float;
     std::vector<T> div_v;
     std::vector<T> plastic;
     std::vector<Mat<T, dim>> tau;
@@ -45,13 +50,20 @@ struct ParticleSet {
     std::vector<std::int64_t> id;
 
     std::size_t size() const { return x.size(); }
-    /// Whether the full velocity gradient C is stored (else div_v).
-    bool stores_C() const { return C.size() == x.size(); }
-    /// tr C_p, from whichever of C and div_v is stored.
-    T divergence(std::size_t i) const { return stores_C() ? C[i].trace() : div_v[i]; }
-    /// Stores the velocity gradient of particle i: C, or only its trace.
+    /// Whether the full velocity gradient C is stored (C or C_float; else div_v).
+    bool stores_C() const { return C.size() == x.size() || !C_float.empty(); }
+    /// C_p, from C or C_float.
+    Mat<T, dim> affine(std::size_t i) const { return C_float.empty() ? C[i] : Mat<T, dim>(C_float[i].template cast<T>()); }
+    /// tr C_p, from whichever of C, C_float and div_v is stored.
+    T divergence(std::size_t i) const {
+        if (!C_float.empty()) return affine(i).trace();
+        return C.size() == x.size() ? C[i].trace() : div_v[i];
+    }
+    /// Stores the velocity gradient of particle i: C, C rounded to float, or only its trace.
     void set_velocity_gradient(std::size_t i, const Mat<T, dim>& grad_v) {
-        if (stores_C())
+        if (!C_float.empty())
+            C_float[i] = grad_v.template cast<float>();
+        else if (C.size() == x.size())
             C[i] = grad_v;
         else
             div_v[i] = grad_v.trace();
@@ -63,6 +75,22 @@ struct ParticleSet {
         for (std::size_t i = 0; i < C.size(); ++i) div_v[i] = C[i].trace();
         C.clear();
         C.shrink_to_fit();
+    }
+    /// Keeps C in single precision (C_float, above); nothing to do where T is float already.
+    void round_C() {
+        if constexpr (!std::is_same_v<T, float>) {
+            C_float.resize(C.size());
+            for (std::size_t i = 0; i < C.size(); ++i) C_float[i] = C[i].template cast<float>();
+            C.clear();
+            C.shrink_to_fit();
+        }
+    }
+    /// Back to C in T (exact); after a checkpoint of a run that kept C_float.
+    void widen_C() {
+        C.resize(C_float.size());
+        for (std::size_t i = 0; i < C_float.size(); ++i) C[i] = C_float[i].template cast<T>();
+        C_float.clear();
+        C_float.shrink_to_fit();
     }
 
     /// Before the first step (F and C are still stored).
@@ -116,9 +144,9 @@ struct ParticleSet {
     struct Slide {
         std::uint32_t begin, size, to;
     };
-    /// The reordering that puts particle i at dest[i] when all but the particles `aside` keep
-    /// their relative order, given as runs `slides` (in increasing begin): the re-sort by block,
-    /// where only the particles that changed block leave their neighbours. The particles aside are
+    /// The reordering where all but the particles `aside` keep their relative order, given as
+    /// runs `slides` (in increasing begin), and particle aside[j] goes to dest[j]: the re-sort by
+    /// block, where only the particles that changed block leave their neighbours. The particles aside are
     /// copied out; the runs that go down are copied in increasing order and those that go up in
     /// decreasing order (neither overwrites a particle that has not moved yet: the kept order);
     /// then the particles aside are put back. Each attribute array is streamed through a few
@@ -136,9 +164,9 @@ struct ParticleSet {
             for (auto r = slides.rbegin(); r != slides.rend(); ++r)
                 if (r->to > r->begin)
                     std::copy_backward(a.begin() + r->begin, a.begin() + r->begin + r->size, a.begin() + r->to + r->size);
-            for (std::size_t j = 0; j < aside.size(); ++j) a[dest[aside[j]]] = kept[j];
+            for (std::size_t j = 0; j < aside.size(); ++j) a[dest[j]] = kept[j];
         };
-        slide(x), slide(v), slide(m), slide(F), slide(J), slide(C), slide(div_v), slide(plastic), slide(tau);
+        slide(x), slide(v), slide(m), slide(F), slide(J), slide(C), slide(C_float), slide(div_v), slide(plastic), slide(tau);
         slide(material), slide(body), slide(id);
     }
 
@@ -146,6 +174,7 @@ struct ParticleSet {
     struct Scratch {
         std::vector<Vec<T, dim>> vec;
         std::vector<Mat<T, dim>> mat;
+        std::vector<Mat<float, dim>> mat_float;
         std::vector<T> scalar;
         std::vector<std::int32_t> index;
         std::vector<std::int64_t> id;
@@ -164,6 +193,7 @@ struct ParticleSet {
             a.swap(spare);
         };
         gather(x, scratch.vec), gather(v, scratch.vec), gather(F, scratch.mat), gather(C, scratch.mat), gather(tau, scratch.mat);
+        gather(C_float, scratch.mat_float);
         gather(m, scratch.scalar), gather(J, scratch.scalar), gather(div_v, scratch.scalar), gather(plastic, scratch.scalar);
         gather(material, scratch.index), gather(body, scratch.index), gather(id, scratch.id);
     }
@@ -173,6 +203,7 @@ private:
         Vec<T, dim> x, v;
         T m, J, div_v, plastic;
         Mat<T, dim> F, C, tau;
+        Mat<float, dim> C_float;
         std::int32_t material, body;
         std::int64_t id;
     };
@@ -184,8 +215,9 @@ private:
                 with_C ? T(0) : div_v[i],
                 plastic.empty() ? T(0) : plastic[i],
                 with_F ? F[i] : Mat<T, dim>::Identity(),
-                with_C ? C[i] : Mat<T, dim>::Zero(),
+                with_C && C_float.empty() ? C[i] : Mat<T, dim>::Zero(),
                 tau.empty() ? Mat<T, dim>::Zero() : tau[i],
+                C_float.empty() ? Mat<float, dim>::Zero() : C_float[i],
                 material[i],
                 body[i],
                 id[i]};
@@ -195,7 +227,9 @@ private:
         if (!plastic.empty()) plastic[i] = q.plastic;
         if (!tau.empty()) tau[i] = q.tau;
         if (with_F) F[i] = q.F;
-        if (with_C)
+        if (!C_float.empty())
+            C_float[i] = q.C_float;
+        else if (with_C)
             C[i] = q.C;
         else
             div_v[i] = q.div_v;
@@ -206,7 +240,9 @@ private:
         if (!plastic.empty()) plastic[to] = plastic[from];
         if (!tau.empty()) tau[to] = tau[from];
         if (with_F) F[to] = F[from];
-        if (with_C)
+        if (!C_float.empty())
+            C_float[to] = C_float[from];
+        else if (with_C)
             C[to] = C[from];
         else
             div_v[to] = div_v[from];

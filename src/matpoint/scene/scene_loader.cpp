@@ -207,6 +207,11 @@ void parse_solver(JsonReader& root, SceneSpec<T, dim>& spec) {
         solver.fixed_dt = s.positive_or("dt", 0.0, true);
         solver.g2p2g = s.boolean_or("g2p2g", false);
         s.choice("precision", {"double", "float"}, "double");  // chosen in load_scene_json
+        // C in float: a choice of double scenes (a float scene's C is float already).
+        constexpr bool single = std::is_same_v<T, float>;
+        const bool affine_float = s.choice("affine_precision", {"double", "float"}, single ? "float" : "double") == "float";
+        if (single && !affine_float) s.fail("affine_precision", "double needs solver.precision double (this scene is float)");
+        solver.affine_float = affine_float && !single;
         s.finish();
     } else {
         root.allow("solver");
@@ -231,6 +236,7 @@ void parse_solver(JsonReader& root, SceneSpec<T, dim>& spec) {
     solved["coupled_substeps"] = solver.coupled_substeps;
     solved["rebalance"] = solver.rebalance;
     solved["g2p2g"] = solver.g2p2g;
+    solved["affine_precision"] = solver.affine_float || std::is_same_v<T, float> ? "float" : "double";
     solved["precision"] = std::is_same_v<T, float> ? "float" : "double";
 }
 

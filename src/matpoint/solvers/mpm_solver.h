@@ -131,7 +131,10 @@ public:
 
     /// (3) and (4) in one pass that also scatters each particle for the next step of size
     /// dt_next into the spare node arrays (g2p2g.h); they are the next step's P2G unless a
-    /// particle left its block. The linear kernel (no packed P2G) runs (3) and (4) only.
+    /// particle left its block. Built for the quadratic kernel only, the default: the fused pass
+    /// is a copy of G2P and P2G per model (two-fifths of the core's machine code for the two MLS
+    /// kernels, measured with nm) and slower or equal where measured (README), so the cubic and
+    /// linear kernels run (3) and (4) only.
     ParticleCheck transfer_update_and_scatter(StepContext<T, dim>& c, T dt, T dt_next) {
         StageTimer timer(c.times.g2p2g);
         ParticleUpdater<T, dim> updater(c.particles, c.materials, m_grid, m_plan, c.colliders, double(c.time), dt);
@@ -144,7 +147,7 @@ public:
                 grid_to_particles<Kernel>(m_grid, c.materials, m_mpm, m_plan, c.particles, then);
                 m_next_ready = !then.left();
             };
-            if constexpr (!Kernel::mls)
+            if constexpr (!std::is_same_v<Kernel, QuadraticKernel>)
                 grid_to_particles<Kernel>(m_grid, c.materials, m_mpm, m_plan, c.particles, updater);
             else if (m_plan.keep_old_velocity)
                 fused(std::true_type{});

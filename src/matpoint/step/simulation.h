@@ -94,15 +94,15 @@ struct Totals {
 };
 
 /// Bytes held per particle: the attributes (F only where some material uses it, C or only its
-/// trace, the plastic state and the kept stress only where a model keeps them: particle_set.h) and the sort (block
-/// key, permutation, visited flag).
+/// trace, the plastic state and the kept stress only where a model keeps them: particle_set.h). The sort keeps no
+/// array per particle between steps (SparseGrid::rebuild; its first sort holds 12 bytes per particle while it runs).
 template <class T, int dim>
 constexpr std::size_t particle_bytes_per_particle(bool store_F = true, bool store_C = true, bool store_plastic = false,
-                                                  bool store_tau = false) {
+                                                  bool store_tau = false, bool C_float = false) {
     return 2 * sizeof(Vec<T, dim>) + 2 * sizeof(T) + (store_F ? sizeof(Mat<T, dim>) : 0) + (store_plastic ? sizeof(T) : 0) +
            (store_tau ? sizeof(Mat<T, dim>) : 0) +
-           (store_C ? sizeof(Mat<T, dim>) : sizeof(T)) + 2 * sizeof(std::int32_t) + sizeof(std::int64_t) +
-           sizeof(std::uint64_t) + sizeof(std::uint32_t) + sizeof(std::uint8_t);
+           (store_C ? (C_float ? sizeof(Mat<float, dim>) : sizeof(Mat<T, dim>)) : sizeof(T)) + 2 * sizeof(std::int32_t) +
+           sizeof(std::int64_t);
 }
 /// Bytes per active grid node: mass, velocity, old velocity.
 template <class T, int dim>
@@ -183,7 +183,7 @@ public:
     /// Bytes per particle of the arrays this run's particles carry (particle_bytes_per_particle).
     std::size_t bytes_per_particle() const {
         return particle_bytes_per_particle<T, dim>(m_stores_F, m_stores_C, !m_particles.plastic.empty(),
-                                                   !m_particles.tau.empty());
+                                                   !m_particles.tau.empty(), m_solver.affine_float);
     }
     /// Recomputes max |v_p| (after particles were changed from outside the step; collective).
     void refresh_max_speed();

@@ -51,6 +51,7 @@ void Simulation<T, dim>::start() {
         m_particles.F.shrink_to_fit();
     }
     if (!m_stores_C) m_particles.drop_C();
+    if (m_stores_C && m_solver.affine_float) m_particles.round_C();
     start_plastic_state();
     start_energy_budget();
 }
@@ -354,7 +355,8 @@ void Simulation<T, dim>::distribute(Communicator& comm) {
     const std::string refusal = distribution_refusal();
     if (!refusal.empty()) throw SimulationError(refusal);
     m_comm = &comm;
-    const ParticleCodec<T, dim> codec(m_stores_F, m_stores_C, !m_particles.plastic.empty(), !m_particles.tau.empty());
+    const ParticleCodec<T, dim> codec(m_stores_F, m_stores_C, !m_particles.plastic.empty(), !m_particles.tau.empty(),
+                                      m_solver.affine_float);
     m_mpm->distribute(comm, m_particles, codec, m_solver.rebalance);
 }
 
@@ -423,6 +425,9 @@ template <class T, int dim>
 void Simulation<T, dim>::restore(const SimulationState<T, dim>& s) {
     require_started("restore()");
     m_particles = s.particles;
+    // C as this run keeps it (a checkpoint of another solver.affine_precision: rounded or widened).
+    if (m_stores_C && m_solver.affine_float && !m_particles.C.empty()) m_particles.round_C();
+    if (!m_particles.C_float.empty() && !m_solver.affine_float) m_particles.widen_C();
     if (m_mpm) m_mpm->discard_prepared();
     m_time = s.time;
     m_step = s.step;
@@ -512,7 +517,7 @@ Totals<T, dim> Simulation<T, dim>::totals_of(const ParticleSet<T, dim>& p) const
         t.momentum += m * v;
         t.kinetic_energy += 0.5 * m * v.squaredNorm();
         t.angular_momentum += m * cross<double, dim>(x, v);
-        if (D > 0 && p.stores_C()) t.angular_momentum += (m * D) * axial<double, dim>(p.C[i].template cast<double>());
+        if (D > 0 && p.stores_C()) t.angular_momentum += (m * D) * axial<double, dim>(p.affine(i).template cast<double>());
     }
     return t;
 }
