@@ -61,6 +61,10 @@ if(MATPOINT_SANITIZE)
   # and matpoint has no polymorphic type that a wrong cast could reach.
   set(MATPOINT_SANITIZERS -fsanitize=address,undefined -fno-sanitize=null,alignment,vptr -fno-sanitize-recover=undefined)
   target_compile_options(matpoint_flags INTERFACE ${MATPOINT_SANITIZERS} -fno-omit-frame-pointer)
+  # Eigen's aligned allocation is its own under AddressSanitizer (__SANITIZE_ADDRESS__), the C
+  # library's otherwise: one choice for every file, instrumented or not (the uninstrumented
+  # instances below), or memory one allocates the other frees wrongly.
+  target_compile_definitions(matpoint_flags INTERFACE EIGEN_MALLOC_ALREADY_ALIGNED=0)
   target_link_options(matpoint_flags INTERFACE ${MATPOINT_SANITIZERS})
 endif()
 if(MATPOINT_NATIVE)
@@ -99,10 +103,11 @@ foreach(instance ${MATPOINT_INSTANCES})
   file(CONFIGURE OUTPUT "${file}" CONTENT
     "#include \"matpoint/step/simulation_impl.h\"\ntemplate class matpoint::Simulation<${instance}>;\n")
   list(APPEND MATPOINT_INSTANCE_SOURCES "${file}")
-  # The sanitizer suite runs the 2D cases (tests/CMakeLists.txt): there the 3D instances are built
-  # without instrumentation, only to link (instrumented, they were 600 of the sanitizer build's
-  # 1,900 s of compile on two cores).
-  if(MATPOINT_SANITIZE AND suffix MATCHES "_3$")
+  # The sanitizer suite runs the 2D cases (tests/CMakeLists.txt), mostly in double: there only the
+  # 2D double instance is instrumented, the others are built to link (instrumented, the three took
+  # 770 of the sanitizer build's 1,900 s of compile on two cores). The portable float paths still
+  # run in its float cases, and the test files' own instances of the lane code are instrumented.
+  if(MATPOINT_SANITIZE AND NOT suffix STREQUAL "double_2")
     set_source_files_properties("${file}" PROPERTIES COMPILE_OPTIONS "-fno-sanitize=all")
   endif()
 endforeach()

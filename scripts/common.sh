@@ -5,7 +5,7 @@ BUILD_DIR="${MATPOINT_BUILD_DIR:-$ROOT/build}"
 
 # Debian 12 packages the build and the tests need.
 # OpenMPI for distributed runs (mpirun); Debian's python3 with h5py compares their caches in the tests.
-PACKAGES=(cmake g++ make pkg-config libeigen3-dev libtbb-dev libcgal-dev libassimp-dev libhdf5-dev
+PACKAGES=(cmake g++ make ninja-build pkg-config libeigen3-dev libtbb-dev libcgal-dev libassimp-dev libhdf5-dev
           catch2 nlohmann-json3-dev libpng-dev libopenvdb-dev libboost-iostreams-dev
           openmpi-bin libopenmpi-dev python3-h5py python3-numpy procps)
 
@@ -23,12 +23,14 @@ install_missing_packages() {
 }
 
 # Configure (once) and build Release into $BUILD_DIR; extra arguments go to cmake's configure.
-# BUILD_TARGETS (an array, default: all) limits what is built.
+# BUILD_TARGETS (an array, default: all) limits what is built. Ninja: it compiles a target's files
+# while the libraries it links are still being built, where make waits for them (two cores stay
+# busy through the library-to-tests boundary); a build folder configured before keeps its generator.
 BUILD_TARGETS=()
 build_matpoint() {
   install_missing_packages
-  if [[ ! -f "$BUILD_DIR/Makefile" ]]; then
-    cmake -S "$ROOT" -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release "$@" >&2
+  if [[ ! -f "$BUILD_DIR/CMakeCache.txt" ]]; then
+    cmake -S "$ROOT" -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release "$@" >&2
   fi
   local targets=()
   for t in "${BUILD_TARGETS[@]}"; do targets+=(--target "$t"); done

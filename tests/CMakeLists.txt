@@ -50,7 +50,8 @@ set_target_properties(matpoint_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH
 if(MATPOINT_SANITIZE)
   # scripts/test --sanitize: the fast 2D cases and the input, app and io cases. Instrumented code runs
   # 5-10x slower, so cases tagged [long] (over ~10 s under the sanitizers: long physical times, many
-  # runs) stay out; the same code paths run in the shorter cases.
+  # runs) stay out; the same code paths run in the shorter cases. The core's 2D double instance and
+  # the test files are instrumented, the other instances only built (CMakeLists.txt).
   catch_discover_tests(matpoint_tests
                        TEST_SPEC "[2d]~[slow]~[long],[app]~[slow]~[long],[scene]~[slow]~[long],[io]~[slow]~[long]"
                        PROPERTIES LABELS fast2d TIMEOUT 1200)

@@ -1,6 +1,6 @@
 #pragma once
 /// The Kirchhoff stress of a batch of particles (core/lanes.h) for any registered model: the
-/// model's own `kirchhoff_lanes(F, J, C)` where it has one (neo_hookean, fixed_corotated in 2D),
+/// model's own `kirchhoff_lanes(F, J, C)` where it has one (neo_hookean, fixed_corotated),
 /// else its per-particle kirchhoff() lane by lane. The per-particle form is the reference that
 /// tests/materials/test_lane_stress.cpp holds every batched one to.
 #include <concepts>
@@ -22,13 +22,9 @@ template <class T, int dim, class Model>
     if constexpr (LaneBatchedModel<Model, T, dim>) {
         return model.kirchhoff_lanes(F, J, C);
     } else {
-        constexpr int L = lane_count<T>;
-        Mat<T, dim> tau[L];
-        for (int k = 0; k < L; ++k) tau[k] = model.kirchhoff(lane(F, k), J[k], lane(C, k));
-        LaneMat<T, dim> r;
-        for (int a = 0; a < dim; ++a)
-            for (int b = 0; b < dim; ++b) r(a, b) = lanes_from<T>([&](int k) { return tau[k](a, b); });
-        return r;
+        Mat<T, dim> tau[lane_count<T>];
+        for (int k = 0; k < lane_count<T>; ++k) tau[k] = model.kirchhoff(lane(F, k), J[k], lane(C, k));
+        return load_lanes<T, dim>(tau, [](int k) { return k; });
     }
 }
 

@@ -58,9 +58,25 @@ template <class Kernel, bool KeepOld, class T, int dim>
     }
 }
 
-/// The stress of a batch, stress = -dt V0 tau [N m s] with V0 = m / rho (dt_over_rho = dt / rho),
-/// from the model's batched Kirchhoff stress (materials/lane_stress.h), the kept stress of the
-/// return mappings, or per particle where the model reads its plastic state.
+/// The Kirchhoff stress of particle i of `model` with velocity gradient Cp: the kept stress of a
+/// return mapping (plasticity.h), kirchhoff(F, J, C, state) where hardening reads the plastic
+/// state, kirchhoff(F, J, C), or for fluids (F may not be stored) kirchhoff(I, J, C).
+template <class Model, class T, int dim>
+[[gnu::always_inline]] inline Mat<T, dim> particle_kirchhoff(const Model& model, const ParticleSet<T, dim>& p, std::size_t i,
+                                                             const Mat<T, dim>& Cp) {
+    if constexpr (keeps_stress<Model>())
+        return p.tau[i];
+    else if constexpr (keeps_plastic_state<Model>())
+        return model.kirchhoff(p.F[i], p.J[i], Cp, p.plastic[i]);
+    else if constexpr (Model::uses_F)
+        return model.kirchhoff(p.F[i], p.J[i], Cp);
+    else
+        return model.kirchhoff(Mat<T, dim>::Identity(), p.J[i], Cp);
+}
+
+/// The stress of a batch, stress = -dt V0 tau [N m s] with V0 = m / rho (dt_over_rho = dt / rho):
+/// particle_kirchhoff's, with the kept stress loaded as lanes, the model's batched Kirchhoff
+/// stress (materials/lane_stress.h), and per particle only where the model reads its plastic state.
 template <class Model, class T, int dim, class At>
 [[gnu::always_inline]] inline LaneMat<T, dim> batch_stress(const Model& model, const ParticleSet<T, dim>& p, At& at, Lanes<T> mp,
                                                            const LaneMat<T, dim>& Cp, T dt_over_rho) {
@@ -68,11 +84,9 @@ template <class Model, class T, int dim, class At>
     if constexpr (keeps_stress<Model>()) {  // left by the return mapping (plasticity.h)
         tau = load_lanes<T, dim>(p.tau.data(), at);
     } else if constexpr (keeps_plastic_state<Model>()) {  // hardening reads the plastic state
-        constexpr int L = lane_count<T>;
-        Mat<T, dim> t[L];
-        for (int k = 0; k < L; ++k) t[k] = model.kirchhoff(p.F[at(k)], p.J[at(k)], lane(Cp, k), p.plastic[at(k)]);
-        for (int a = 0; a < dim; ++a)
-            for (int b = 0; b < dim; ++b) tau(a, b) = lanes_from<T>([&](int k) { return t[k](a, b); });
+        Mat<T, dim> t[lane_count<T>];
+        for (int k = 0; k < lane_count<T>; ++k) t[k] = particle_kirchhoff(model, p, at(k), lane(Cp, k));
+        tau = load_lanes<T, dim>(t, [](int k) { return k; });
     } else if constexpr (Model::uses_F) {
         tau = kirchhoff_lanes<T, dim>(model, load_lanes<T, dim>(p.F.data(), at), load_lanes<T>(p.J.data(), at), Cp);
     } else {  // fluids: J only (F may not be stored at all)
@@ -162,15 +176,7 @@ template <class Kernel, bool KeepOld, class T, int dim, class Model>
     const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[i]));
     const T mp = p.m[i];
     const Mat<T, dim> Cp = with_C ? p.affine(i) : Mat<T, dim>::Zero();
-    Mat<T, dim> stress;
-    if constexpr (keeps_stress<Model>())
-        stress = (-dt_over_rho * mp) * p.tau[i];
-    else if constexpr (keeps_plastic_state<Model>())
-        stress = (-dt_over_rho * mp) * model.kirchhoff(p.F[i], p.J[i], Cp, p.plastic[i]);
-    else if constexpr (Model::uses_F)
-        stress = (-dt_over_rho * mp) * model.kirchhoff(p.F[i], p.J[i], Cp);
-    else
-        stress = (-dt_over_rho * mp) * model.kirchhoff(Mat<T, dim>::Identity(), p.J[i], Cp);
+    const Mat<T, dim> stress = (-dt_over_rho * mp) * particle_kirchhoff(model, p, i, Cp);
     const Vec<T, dim> mvp = mp * p.v[i];
     const T q_apic = apic ? mp * grid.dx() : T(0);
     scatter_reference<Kernel, KeepOld>(s, mp, mvp, Cp, stress, q_apic, grid, pb, node, old);

@@ -138,6 +138,13 @@ void Simulation<T, dim>::build_solvers() {
     }
 }
 
+/// A step of dt, or the rest of the time where that is at most dt (up to round-off): every
+/// run lands exactly on t_end, with no sliver step before a frame.
+template <class T>
+T step_or_rest(T remaining, T dt) {
+    return remaining <= dt * T(1 + 1e-6) ? remaining : dt;
+}
+
 template <class T, int dim>
 T Simulation<T, dim>::next_dt(T t_end) const {
     const T remaining = t_end - m_time;
@@ -150,21 +157,17 @@ T Simulation<T, dim>::next_dt(T t_end) const {
         if (m_max_speed > T(0)) dt = std::min(dt, T(m_solver.cfl) * m_dx / m_max_speed);
     }
     dt *= m_dt_scale;
-    // Land exactly on t_end in equal steps: no sliver step before a frame.
-    if (remaining <= dt * T(1 + 1e-6)) return remaining;
-    if (m_solver.fixed_dt > 0) return dt;
-    const T steps = std::ceil(remaining / dt);
-    return remaining / steps;
+    if (m_solver.fixed_dt > 0 || remaining <= dt * T(1 + 1e-6)) return step_or_rest(remaining, dt);
+    return remaining / std::ceil(remaining / dt);  // adaptive: equal steps to t_end
 }
 
 template <class T, int dim>
 T Simulation<T, dim>::dt_after(T dt, T t_end) const {
     if (!m_solver.g2p2g || !(m_solver.fixed_dt > 0)) return T(0);  // adaptive: depends on the speeds after the step
-    const T time = m_time + dt;                 // as advance_one_step will store it
-    const T next = T(m_solver.fixed_dt) * m_dt_scale;
+    const T time = m_time + dt;  // as advance_one_step will store it
     const T remaining = t_end - time;
     if (!(remaining > T(0))) return T(0);  // the step reaches t_end: the caller stops there
-    return remaining <= next * T(1 + 1e-6) ? remaining : next;  // next_dt's rule, from the new time
+    return step_or_rest(remaining, T(m_solver.fixed_dt) * m_dt_scale);  // next_dt's step from the new time
 }
 
 template <class T, int dim>
@@ -356,7 +359,7 @@ void Simulation<T, dim>::distribute(Communicator& comm) {
     if (!refusal.empty()) throw SimulationError(refusal);
     m_comm = &comm;
     const ParticleCodec<T, dim> codec(m_stores_F, m_stores_C, !m_particles.plastic.empty(), !m_particles.tau.empty(),
-                                      m_solver.affine_float);
+                                      m_solver.affine_float && !std::is_same_v<T, float>);  // float: C is float
     m_mpm->distribute(comm, m_particles, codec, m_solver.rebalance);
 }
 
