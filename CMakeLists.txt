@@ -104,8 +104,8 @@ foreach(instance ${MATPOINT_INSTANCES})
     "#include \"matpoint/step/simulation_impl.h\"\ntemplate class matpoint::Simulation<${instance}>;\n")
   list(APPEND MATPOINT_INSTANCE_SOURCES "${file}")
   # The sanitizer suite runs the 2D cases (tests/CMakeLists.txt), mostly in double: there only the
-  # 2D double instance is instrumented, the others are built to link (instrumented, the three took
-  # 770 of the sanitizer build's 1,900 s of compile on two cores). The portable float paths still
+  # 2D double instance is instrumented, the others are built to link (instrumented, 3D double and 2D
+  # float took 278 and 276 s to compile, now 62 and 54). The portable float paths still
   # run in its float cases, and the test files' own instances of the lane code are instrumented.
   if(MATPOINT_SANITIZE AND NOT suffix STREQUAL "double_2")
     set_source_files_properties("${file}" PROPERTIES COMPILE_OPTIONS "-fno-sanitize=all")

@@ -42,8 +42,8 @@ Mat<T, dim> closest_rotation(const Mat<T, dim>& F) {
 /// closest_rotation for a batch of 3 x 3 matrices (core/lanes.h). Where det F > 0 the closest
 /// rotation is F's orthogonal polar factor, found by Newton's iteration X <- (g X + X^-T / g) / 2
 /// with Frobenius-norm scaling g = (|X^-1| / |X|)^(1/2) [Higham 1986], every lane at once: until
-/// every lane's step is below 1e-4 of |X| (7-11 iterations from det F = 1e-6), then two more
-/// (the convergence is quadratic: 1e-8, then below round-off). Where det F <= 0 (inverted or
+/// every lane's step is below 1e-4 of |X| (at most 40 iterations), then two unscaled ones (the
+/// convergence is quadratic: 1e-8, then below round-off). Where det F <= 0 (inverted or
 /// flat) or F is not finite, the polar factor is not the closest rotation (or there is none):
 /// those lanes, rare in a simulation, take the scalar closest_rotation (signed SVD).
 template <class T>
