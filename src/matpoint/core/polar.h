@@ -96,10 +96,7 @@ template <class T>
     }
     for (int l = 0; l < lane_count<T>; ++l) {
         if (newton[l]) continue;
-        Mat<T, 3> f;
-        for (int r = 0; r < 3; ++r)
-            for (int c = 0; c < 3; ++c) f(r, c) = F(r, c)[l];
-        const Mat<T, 3> R = closest_rotation<T, 3>(f);
+        const Mat<T, 3> R = closest_rotation<T, 3>(lane(F, l));
         for (int r = 0; r < 3; ++r)
             for (int c = 0; c < 3; ++c) X(r, c)[l] = R(r, c);
     }

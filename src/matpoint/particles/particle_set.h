@@ -115,10 +115,10 @@ struct ParticleSet {
 
     /// Reorder every attribute so that new position k holds old particle perm[k], in place: each
     /// cycle of the permutation is followed once, moving one particle's attributes at a time, so
-    /// that the only extra memory is one byte per particle (visited flags, reused across calls).
-    void permute(const std::vector<std::uint32_t>& perm, std::vector<std::uint8_t>& visited) {
+    /// that the only extra memory is one byte per particle (visited flags).
+    void permute(const std::vector<std::uint32_t>& perm) {
         const std::size_t n = perm.size();
-        visited.assign(n, 0);
+        std::vector<std::uint8_t> visited(n, 0);
         const bool with_F = !F.empty(), with_C = stores_C();
         for (std::size_t start = 0; start < n; ++start) {
             if (visited[start] || perm[start] == start) continue;
@@ -133,10 +133,6 @@ struct ParticleSet {
             }
             set(k, saved, with_F, with_C);
         }
-    }
-    void permute(const std::vector<std::uint32_t>& perm) {
-        std::vector<std::uint8_t> visited;
-        permute(perm, visited);
     }
 
     /// A run of particles that keep their order in a reordering: [begin, begin + size) go to

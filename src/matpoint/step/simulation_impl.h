@@ -19,6 +19,7 @@ Simulation<T, dim>::Simulation(const Domain<T, dim>& domain, T dx, const Vec<T, 
                                const SolverSettings& solver)
     : m_dx(dx), m_solver(solver), m_plan(domain, gravity, solver) {
     m_material_dt = std::numeric_limits<T>::infinity();
+    if constexpr (std::is_same_v<T, float>) m_solver.affine_float = false;  // C is float already: no C_float
 }
 
 template <class T, int dim>
@@ -359,7 +360,7 @@ void Simulation<T, dim>::distribute(Communicator& comm) {
     if (!refusal.empty()) throw SimulationError(refusal);
     m_comm = &comm;
     const ParticleCodec<T, dim> codec(m_stores_F, m_stores_C, !m_particles.plastic.empty(), !m_particles.tau.empty(),
-                                      m_solver.affine_float && !std::is_same_v<T, float>);  // float: C is float
+                                      m_solver.affine_float);
     m_mpm->distribute(comm, m_particles, codec, m_solver.rebalance);
 }
 
