@@ -74,7 +74,7 @@ endif()
 # Distributed runs (issue 18): mpirun -np N against the single process, bit for bit. Debian's python3
 # (h5py, numpy) compares the caches; each case skips (77) without mpirun or without MPI in the build.
 if(NOT MATPOINT_SANITIZE)
-  foreach(case cross_2d flip_2d mesh_3d swap_2d failure resume)
+  foreach(case cross_2d flip_2d mesh_3d swap_2d disks_2d failure resume)
     add_test(NAME "mpi: ${case}"
              COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/distributed/test_mpi_runs.py
                      $<TARGET_FILE:matpoint> ${PROJECT_SOURCE_DIR} ${case})

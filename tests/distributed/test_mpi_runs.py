@@ -18,6 +18,9 @@ Cases:
   failure    a blow-up on 3 ranks: exit 3 within seconds, one line naming the rank, step and the
              particle the single process names, the frames before it readable and identical; a
              projection liquid on 2 ranks refused (exit 2, one line naming the body, nothing written)
+  disks_2d   scenes/colliding_disks_2d.json to t = 0.25 s on 2 ranks: a wall leaves particles within an
+             ulp of a half cell, where the sort's block and the batched transfers' stencil once
+             disagreed (a stencil outside its block's window; NaN at step 153 on 2 ranks)
   resume     a 2-rank run killed (SIGKILL of one rank) at a random moment, resumed on 3 ranks:
              the whole cache the single process's
 """
@@ -77,17 +80,18 @@ def summary_count(text, what):
     return int(m.group(1))
 
 
-def against_single(name, ranks, extra=(), hybrid=False):
+def against_single(name, ranks, extra=(), hybrid=False, path=None):
+    path = path or scene(name)
     ref = out(name + "_single")
-    run(["run", scene(name), "--out", ref, "--force", "--quiet"] + list(extra))
+    run(["run", path, "--out", ref, "--force", "--quiet"] + list(extra))
     outputs = {}
     for n in ranks:
         o = out(f"{name}_np{n}")
-        outputs[n], _, _ = run(["run", scene(name), "--out", o, "--force", "--quiet"] + list(extra), np=n)
+        outputs[n], _, _ = run(["run", path, "--out", o, "--force", "--quiet"] + list(extra), np=n)
         same(ref, o)
     if hybrid:
         o = out(f"{name}_np2_threads2")
-        run(["run", scene(name), "--out", o, "--force", "--quiet"] + list(extra), np=2, threads=2)
+        run(["run", path, "--out", o, "--force", "--quiet"] + list(extra), np=2, threads=2)
         same(ref, o)
     return outputs
 
@@ -189,6 +193,8 @@ CASES = {
     "flip_2d": lambda: against_single("bodies_cross_2d", [2, 3], extra=["--set", "/solver/transfer=flip"]),
     "mesh_3d": lambda: against_single("mesh_collider_3d", [2, 4]),
     "swap_2d": case_swap,
+    "disks_2d": lambda: against_single("colliding_disks_2d", [2], extra=["--set", "/end_time=0.25"],
+                                       path=os.path.join(SOURCE, "scenes", "colliding_disks_2d.json")),
     "failure": case_failure,
     "resume": case_resume,
 }

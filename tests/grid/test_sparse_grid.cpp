@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <numeric>
 #include <random>
 
@@ -135,4 +136,82 @@ TEST_CASE("sparse grid: a re-sort empties and creates blocks, and keeps no array
     // The movers (a block's worth and 7) and a few tables per block: well under a byte per particle
     // (the keyed sort held 12 bytes per particle while it ran; before, 13 stayed between steps).
     CHECK(grid.sort_scratch_bytes() < p.size() / 2);
+}
+
+// Every particle's stencil lies inside its block's window and starts at the node that the rounded
+// position in grid units gives, scalar and in lanes alike, for positions within a few ulps of a
+// half cell (where the quadratic stencil's first node changes). The sort floors x - 1/2 of the
+// position in grid units for the block, P2G and G2P for their stencils; where a multiply-add was
+// contracted at one place and not at another, they disagreed next to half cells, and a stencil
+// began one node below its block's window: the gathers read outside it (found on 2 ranks of
+// scenes/colliding_disks_2d.json, where a wall leaves particles at y = 0x1.70a3d70a3d708p-4 with
+// the grid origin at -0.08, dx 0.02).
+template <class T, int dim>
+void check_stencils_in_windows() {
+    using Kernel = QuadraticKernel;
+    constexpr int W = window_width<Kernel>(), S = Kernel::support, L = lane_count<T>;
+    const T dx = T(0.02);
+    SparseGrid<T, dim> grid(Vec<T, dim>::Zero(), dx);  // origin -0.08: 4 cells of padding
+    std::vector<T> coords = {T(0x1.70a3d70a3d708p-4)};
+    for (int k = 0; k < 40; ++k) {
+        const T half = grid.origin()[0] + (T(k) + T(0.5)) * dx;  // a half cell, as computed
+        T below = half, above = half;
+        coords.push_back(half);
+        for (int u = 0; u < 3; ++u) {
+            below = std::nextafter(below, T(-1));
+            above = std::nextafter(above, T(2));
+            coords.push_back(below);
+            coords.push_back(above);
+        }
+    }
+    // The first stencil node of coordinate c along axis a: the rounded product, then floor(. - 1/2)
+    // (volatile: the product is stored, so it cannot be fused with the subtraction).
+    auto first_node = [&](T c, int a) {
+        volatile T xg = (c - grid.origin()[a]) * grid.inv_dx();
+        return int(std::floor(xg - T(0.5)));
+    };
+    std::mt19937 rng(6);
+    std::uniform_int_distribution<std::size_t> pick(0, coords.size() - 1);
+    ParticleSet<T, dim> p;
+    for (int k = 0; k < 4000; ++k) {
+        Vec<T, dim> x;
+        for (int a = 0; a < dim; ++a) x[a] = coords[pick(rng)];
+        p.push_back(x, Vec<T, dim>::Zero(), 1, 1, 0, 0);
+    }
+    grid.rebuild(p, Kernel{}, false);
+    const auto& blocks = grid.particle_blocks();
+    std::size_t outside = 0, wrong_block = 0, wrong_scalar = 0, wrong_lanes = 0;
+    for (std::size_t pb = 0; pb < blocks.size(); ++pb) {
+        const IVec<dim> b = grid.particle_block_coords(pb);
+        for (std::uint32_t g = blocks[pb].begin; g < blocks[pb].end; g += L) {
+            const int n = int(std::min<std::uint32_t>(L, blocks[pb].end - g));
+            auto at = [&](int k) { return std::size_t(g) + std::size_t(k < n ? k : n - 1); };
+            const StencilLanes<Kernel, T, dim> lanes(grid.to_grid(load_lanes<T, dim>(p.x.data(), at)));
+            for (int k = 0; k < n; ++k) {
+                const Stencil<Kernel, T, dim> s(grid.to_grid(p.x[at(k)]));
+                for (int a = 0; a < dim; ++a) {
+                    const int expected = first_node(p.x[at(k)][a], a);
+                    const int first = b[a] << SparseGrid<T, dim>::block_shift;  // the window's first node
+                    wrong_block += (expected >> SparseGrid<T, dim>::block_shift) != b[a];
+                    wrong_scalar += s.base[a] != expected;
+                    wrong_lanes += int(lanes.base[a][k]) != expected;
+                    for (const int base : {s.base[a], int(lanes.base[a][k])}) outside += base < first || base > first + W - S;
+                }
+            }
+        }
+    }
+    CHECK(wrong_block == 0);
+    CHECK(wrong_scalar == 0);
+    CHECK(wrong_lanes == 0);
+    CHECK(outside == 0);
+}
+
+TEST_CASE("sparse grid: every stencil lies in its block's window, next to half cells too", "[grid][2d]") {
+    check_stencils_in_windows<double, 2>();
+    check_stencils_in_windows<float, 2>();
+}
+
+TEST_CASE("sparse grid: every stencil lies in its block's window, next to half cells too (3D)", "[grid][3d]") {
+    check_stencils_in_windows<double, 3>();
+    check_stencils_in_windows<float, 3>();
 }

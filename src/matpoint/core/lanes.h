@@ -62,6 +62,22 @@ template <class T, class F>
         std::make_integer_sequence<int, lane_count<T>>{});
 }
 
+/// v as computed and rounded: the compiler cannot see through the empty asm, so no multiply-add
+/// contraction (GCC contracts a * b + c into one FMA by default, -ffp-contract=fast) fuses the
+/// operations that made v with those that read it. Where one quantity is computed at several
+/// places (a particle's position in grid units: its block in the sort, its stencil in P2G and G2P,
+/// scalar or in lanes), the places must agree to the bit, so it is rounded once, here. Free: v
+/// stays in its register. A scalar or Lanes<T>.
+template <class V>
+[[gnu::always_inline]] inline V rounded(V v) {
+#if defined(__x86_64__) || defined(__i386__)
+    asm("" : "+x"(v));
+#else
+    asm("" : "+m"(v));
+#endif
+    return v;
+}
+
 /// Every lane s.
 template <class T>
 [[gnu::always_inline]] inline Lanes<T> broadcast(T s) {

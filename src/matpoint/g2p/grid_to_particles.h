@@ -221,9 +221,7 @@ void grid_to_particles(const SparseGrid<T, dim>& grid, const std::vector<Materia
                 for (std::uint32_t g = i0; g < i1; g += L) {
                     const int n = int(std::min(L, i1 - g));
                     const LaneVec<T, dim> x = load_lanes<T, dim>(p.x.data(), [&](int k) { return g + std::uint32_t(k < n ? k : n - 1); });
-                    LaneVec<T, dim> xg;
-                    for (int a = 0; a < dim; ++a) xg[a] = (x[a] - grid.origin()[a]) * grid.inv_dx();
-                    const StencilLanes<Kernel, T, dim> batch(xg);
+                    const StencilLanes<Kernel, T, dim> batch(grid.to_grid(x));
                     const LaneMask<T> base = grid.window_index(pb, batch);
                     for (int k = 0; k < n; ++k) {
                         const std::uint32_t i = g + std::uint32_t(k);

@@ -16,6 +16,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include "matpoint/core/lanes.h"
 #include "matpoint/core/types.h"
 #include "matpoint/grid/morton.h"
 #include "matpoint/kernels/bspline.h"
@@ -61,8 +62,21 @@ public:
     T inv_dx() const { return m_inv_dx; }
     const Vec<T, dim>& origin() const { return m_origin; }
 
-    /// Position in grid units (x - origin) / dx.
-    Vec<T, dim> to_grid(const Vec<T, dim>& x) const { return (x - m_origin) * m_inv_dx; }
+    /// Position in grid units (x - origin) / dx, each component rounded (core/lanes.h rounded): the
+    /// sort's block and the transfers' stencils floor the same value, so that every particle's
+    /// stencil lies in its block's window. (Contracted into the stencil's x - 1/2, a position within
+    /// an ulp of a half cell got a stencil a node below its block's window: the window index -1.)
+    Vec<T, dim> to_grid(const Vec<T, dim>& x) const {
+        Vec<T, dim> xg;
+        for (int a = 0; a < dim; ++a) xg[a] = rounded((x[a] - m_origin[a]) * m_inv_dx);
+        return xg;
+    }
+    /// to_grid for a batch of positions (the same operations and rounding, lane by lane).
+    LaneVec<T, dim> to_grid(const LaneVec<T, dim>& x) const {
+        LaneVec<T, dim> xg;
+        for (int a = 0; a < dim; ++a) xg[a] = rounded((x[a] - m_origin[a]) * m_inv_dx);
+        return xg;
+    }
     Vec<T, dim> node_position(const IVec<dim>& g) const { return m_origin + g.template cast<T>() * m_dx; }
 
     /// Sorts the particles by block (Morton order of the block of their stencil's first node),

@@ -112,9 +112,7 @@ template <class Kernel, bool KeepOld, class T, int dim, class Model>
     using P4 = Pack4<T>;
     auto at = [&](int k) { return std::size_t(g) + std::size_t(k < n ? k : n - 1); };
     const LaneVec<T, dim> x = load_lanes<T, dim>(p.x.data(), at), v = load_lanes<T, dim>(p.v.data(), at);
-    LaneVec<T, dim> xg;
-    for (int a = 0; a < dim; ++a) xg[a] = (x[a] - grid.origin()[a]) * grid.inv_dx();
-    const StencilLanes<Kernel, T, dim> s(xg);
+    const StencilLanes<Kernel, T, dim> s(grid.to_grid(x));
     const LaneMask<T> base = grid.window_index(pb, s);
     const Lanes<T> mp = load_lanes<T>(p.m.data(), at);
     // C is stored where APIC, F or a viscous stress needs it (else zero here: an inviscid

@@ -15,6 +15,7 @@
 
 #include "matpoint/colliders/collide_particle.h"
 #include "matpoint/colliders/collider.h"
+#include "matpoint/core/lanes.h"
 #include "matpoint/core/settings.h"
 #include "matpoint/grid/sparse_grid.h"
 #include "matpoint/materials/material.h"
@@ -25,12 +26,14 @@
 namespace matpoint {
 
 /// (I + dt C) F, entry by entry in scalars; C: anything with C(r, k) (an Eigen matrix, or G2P's
-/// GradientPacks in the fused pass, read from registers).
+/// GradientPacks in the fused pass, read from registers). dt C is rounded before the 1 is added
+/// (core/lanes.h rounded): whether the compiler fused the two into one multiply-add depended on
+/// where C came from, and the fused pass and the separate stage must give the same bits.
 template <class T, int dim, class Gradient>
 [[gnu::always_inline]] inline Mat<T, dim> advanced_F(const Mat<T, dim>& F, const Gradient& C, T dt) {
     T a[dim][dim];
     for (int r = 0; r < dim; ++r)
-        for (int k = 0; k < dim; ++k) a[r][k] = dt * C(r, k) + (r == k ? T(1) : T(0));
+        for (int k = 0; k < dim; ++k) a[r][k] = rounded(dt * C(r, k)) + (r == k ? T(1) : T(0));
     Mat<T, dim> Fn;
     for (int j = 0; j < dim; ++j)
         for (int r = 0; r < dim; ++r) {
