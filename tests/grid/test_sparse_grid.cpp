@@ -215,3 +215,43 @@ TEST_CASE("sparse grid: every stencil lies in its block's window, next to half c
     check_stencils_in_windows<double, 3>();
     check_stencils_in_windows<float, 3>();
 }
+
+// The particle update's counts of the particles that left each block (SparseGrid::expect_movers)
+// give the re-sort of counting them from the positions, in every attribute, while the rebuild
+// reads the positions only of the blocks that some particle left or that have no count.
+TEST_CASE("sparse grid: a re-sort with the movers counted in advance equals one that counts them", "[grid][2d]") {
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(0.0, 0.5);
+    ParticleSet<double, 2> p;
+    for (int k = 0; k < 5000; ++k) p.push_back(Vec<double, 2>(u(rng), u(rng)), Vec<double, 2>::Zero(), 1, 1, 0, 0);
+    SparseGrid<double, 2> counted(Vec<double, 2>::Zero(), 0.01);
+    counted.rebuild(p, QuadraticKernel{}, false);
+    SparseGrid<double, 2> told = counted;
+    for (std::size_t i = 3; i < p.size(); i += 97) p.x[i] += Vec<double, 2>(0.03, -0.02);
+    const auto& blocks = counted.particle_blocks();
+    std::vector<std::uint32_t> movers(blocks.size(), 0);
+    std::size_t left = 0;
+    for (std::size_t pb = 0; pb < blocks.size(); ++pb)
+        for (std::uint32_t i = blocks[pb].begin; i < blocks[pb].end; ++i)
+            movers[pb] += counted.particle_block(p.x[i], QuadraticKernel{}) != counted.particle_block_coords(pb);
+    for (std::uint32_t m : movers) left += m > 0;
+    REQUIRE(left > 10);
+    movers[1] = SparseGrid<double, 2>::unknown_movers;  // one block not counted: read as before
+    ParticleSet<double, 2> q = p;
+    told.expect_movers(movers);
+    counted.rebuild(p, QuadraticKernel{}, false);
+    told.rebuild(q, QuadraticKernel{}, false);
+    CHECK(counted.counted_blocks() == movers.size());
+    CHECK(told.counted_blocks() == 1);
+    CHECK(p.x == q.x);
+    CHECK(p.id == q.id);
+    CHECK(counted.particle_blocks().size() == told.particle_blocks().size());
+    bool same = true;
+    for (std::size_t pb = 0; pb < counted.particle_blocks().size(); ++pb)
+        same = same && counted.particle_blocks()[pb].end == told.particle_blocks()[pb].end &&
+               counted.particle_block_coords(pb) == told.particle_block_coords(pb);
+    CHECK(same);
+    // The counts are used once: the next rebuild counts again.
+    told.rebuild(q, QuadraticKernel{}, false);
+    CHECK(told.counted_blocks() == told.particle_blocks().size());
+}
