@@ -83,15 +83,17 @@ public:
                 }
                 p.J[i] = p.F[i].determinant();
             } else {
-                p.J[i] *= T(1) + dt * p.divergence(i);
+                p.J[i] *= T(1) + rounded(dt * p.divergence(i));
             }
             // v was just written by G2P in the fused pass: read it entry by entry (as vectors, the
-            // reads would wait on store forwarding), and keep x and v in locals
+            // reads would wait on store forwarding), and keep x and v in locals. dt v is rounded
+            // before it is added (as dt C in advanced_F): the compiler fused the two in one of the
+            // two passes and not in the other.
             Vec<T, dim> v, x0, x;
             for (int a = 0; a < dim; ++a) {
                 v[a] = p.v[i][a];
                 x0[a] = p.x[i][a];
-                x[a] = x0[a] + dt * v[a];
+                x[a] = x0[a] + rounded(dt * v[a]);
             }
             if (!std::isfinite(v.squaredNorm())) m_check.fail(i, ParticleFault::velocity);
             else if (!J_in_bounds<Model>(m_mat, p.J[i])) m_check.fail(i, ParticleFault::J);
@@ -110,13 +112,17 @@ public:
                 const T first = xg[a] - m_u.m_stencil_offset;
                 stays = stays && first >= m_first[a] && first < m_first[a] + T(SparseGrid<T, dim>::block_width);
             }
-            ++m_check.updated;
-            m_check.movers += !stays;
+            ++m_updated;  // in the run, not the chunk: a register, not a store per particle
+            m_movers += !stays;
             if (beyond_domain(x, clamped, m_u.m_dx))
                 m_check.fail(i, ParticleFault::domain, double((x - clamped).cwiseAbs().maxCoeff() / m_u.m_dx));
             m_sums.add(p.m[i], clamped, v, m_u.m_plan.gravity);
         }
-        void finish() { m_sums.into(m_check); }
+        void finish() {
+            m_sums.into(m_check);
+            m_check.updated += m_updated;
+            m_check.movers += m_movers;
+        }
 
     private:
         ParticleUpdater& m_u;
@@ -125,6 +131,7 @@ public:
         const Material<T, dim>& m_mat;
         Vec<T, dim> m_first;  // the block's first node (grid units)
         RunSums<T, dim> m_sums;
+        std::uint32_t m_updated = 0, m_movers = 0;
     };
 
     template <class Model>
