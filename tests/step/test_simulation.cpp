@@ -4,8 +4,6 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
-#include <tuple>
-#include <utility>
 #include <stdexcept>
 #include <tbb/global_control.h>
 
@@ -611,40 +609,4 @@ TEST_CASE("g2p2g: the next step's P2G made in the G2P pass gives the same bits a
     const auto [b, fb] = run(std::integral_constant<int, 3>{}, false, Transfer::apic);
     CHECK(fa > 80);
     CHECK((a.x == b.x && a.v == b.v && a.F == b.F && a.C == b.C && a.J == b.J));
-}
-
-TEST_CASE("sort: the movers the particle update counted give the same run as counting them in the sort", "[step][2d][3d]") {
-    // MpmSolver::transfer_and_update hands the grid, per block, the particles its pass moved out of
-    // it (SparseGrid::expect_movers), so that the next sort reads the positions only where some
-    // left. A run that drops the counts every step (the mutable particles() does) must agree in
-    // every bit, and read far more blocks' positions.
-    auto run = [&](auto dim_tag, bool drop) {
-        constexpr int dim = decltype(dim_tag)::value;
-        SolverSettings s;
-        s.fixed_dt = 4e-4;
-        Simulation<double, dim> sim = make_sim<dim>(0.05, Vec<double, dim>::UnitY() * -9.81, s);
-        const int block = sim.add_material(test::material_from<dim>(jelly));
-        test::add_body<dim>(sim, "block", block, test::box<dim>(Vec<double, dim>::Constant(0.3), Vec<double, dim>::Constant(0.55)),
-                            dim == 2 ? 4 : 2, Vec<double, dim>::UnitY() * -0.25);
-        sim.start();
-        std::size_t counted = 0, blocks = 0;
-        for (int k = 0; k < 100; ++k) {
-            if (drop) sim.particles();
-            sim.advance_one_step(sim.next_dt(1.0));
-            counted += sim.grid().counted_blocks();
-            blocks += sim.grid().particle_blocks().size();
-        }
-        const ParticleSet<double, dim>& p = std::as_const(sim).particles();
-        return std::make_tuple(p, counted, blocks);
-    };
-    auto compare = [&](auto dim_tag) {
-        const auto [a, counted_a, blocks_a] = run(dim_tag, false);
-        const auto [b, counted_b, blocks_b] = run(dim_tag, true);
-        INFO("dim " << decltype(dim_tag)::value << ": blocks read " << counted_a << " against " << counted_b << " of " << blocks_b);
-        CHECK((a.x == b.x && a.v == b.v && a.F == b.F && a.C == b.C && a.J == b.J && a.id == b.id));
-        CHECK(counted_b > blocks_b / 2);  // every block after the first step's sort, which keys every particle
-        CHECK(counted_a < counted_b / 4);
-    };
-    compare(std::integral_constant<int, 2>{});
-    compare(std::integral_constant<int, 3>{});
 }

@@ -91,18 +91,13 @@ public:
     template <class Kernel>
     void rebuild(ParticleSet<T, dim>& p, Kernel, bool keep_old_velocity) {
         if (!m_particle_blocks.empty() && m_particle_blocks.back().end == p.size()) {
-            // find_movers counts the particles that left each block where the particle update has
-            // not (expect_movers); the counts it was given are used once.
             find_movers(p, Kernel{});
-            m_expected_movers.clear();
             if (m_movers.empty()) {
                 clear_nodes(keep_old_velocity);
                 return;
             }
             resort_movers(p);
         } else {
-            m_expected_movers.clear();
-            m_counted_blocks = 0;
             sort_all(p, Kernel{});
         }
         find_particle_blocks(p, Kernel{});
@@ -114,8 +109,7 @@ public:
     std::size_t sort_scratch_bytes() const {
         return m_movers.capacity() * sizeof(Mover) + (m_aside.capacity() + m_dest.capacity()) * sizeof(std::uint32_t) +
                m_slides.capacity() * sizeof(typename ParticleSet<T, dim>::Slide) +
-               (m_count.capacity() + m_mover_offset.capacity() + m_block_slot.capacity() + m_expected_movers.capacity()) *
-                   sizeof(std::uint32_t) +
+               (m_count.capacity() + m_mover_offset.capacity() + m_block_slot.capacity()) * sizeof(std::uint32_t) +
                m_run_keys.capacity() * sizeof(std::uint64_t);
     }
 
@@ -127,20 +121,6 @@ public:
         for (int a = 0; a < dim; ++a) b[a] = Kernel::base(xg[a]) >> block_shift;
         return b;
     }
-
-    /// A count unknown to expect_movers.
-    static constexpr std::uint32_t unknown_movers = ~std::uint32_t(0);
-    /// Per particle block, how many of its particles are outside it now (unknown_movers: not
-    /// counted), as the particle update counted them when it moved them: the next rebuild then
-    /// reads the positions only in the blocks some particle left, not all of them. The particles
-    /// must not move or change between this call and that rebuild (forget_movers otherwise).
-    void expect_movers(std::vector<std::uint32_t> counts) {
-        m_expected_movers = counts.size() == m_particle_blocks.size() ? std::move(counts) : std::vector<std::uint32_t>{};
-    }
-    void forget_movers() { m_expected_movers.clear(); }
-    /// The particle blocks whose positions the last rebuild read to count their movers (all of
-    /// them but those expect_movers counted).
-    std::size_t counted_blocks() const { return m_counted_blocks; }
 
     /// Distributed runs (distributed/decomposition.h): the blocks that hold nodes owned here which
     /// only other ranks' particles reach. They are active beside the particle blocks' neighbours
@@ -390,14 +370,8 @@ private:
     void find_movers(const ParticleSet<T, dim>& p, Kernel) {
         const std::size_t nb = m_particle_blocks.size();
         m_mover_offset.assign(nb + 1, 0);
-        const bool expected = m_expected_movers.size() == nb;
-        m_counted_blocks = expected ? std::size_t(std::count(m_expected_movers.begin(), m_expected_movers.end(), unknown_movers)) : nb;
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb), [&](const auto& r) {
             for (std::size_t pb = r.begin(); pb != r.end(); ++pb) {
-                if (expected && m_expected_movers[pb] != unknown_movers) {
-                    m_mover_offset[pb + 1] = m_expected_movers[pb];
-                    continue;
-                }
                 const IVec<dim>& b = m_particle_block_coords[pb];
                 std::uint32_t count = 0;
                 for (std::uint32_t i = m_particle_blocks[pb].begin; i < m_particle_blocks[pb].end; ++i)
@@ -547,8 +521,6 @@ private:
     // destinations, the runs that stayed; per particle block its movers' offset and its slot.
     std::vector<std::uint64_t> m_run_keys;
     std::vector<std::uint32_t> m_count, m_aside, m_dest, m_mover_offset, m_block_slot;
-    std::vector<std::uint32_t> m_expected_movers;  // expect_movers: per particle block, for the next rebuild
-    std::size_t m_counted_blocks = 0;
     std::vector<Mover> m_movers;
     std::vector<typename ParticleSet<T, dim>::Slide> m_slides;
     std::size_t m_reorders = 0, m_activations = 0;

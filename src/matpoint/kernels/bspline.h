@@ -39,15 +39,13 @@ struct LinearKernel {
     static constexpr int support = 2;
     static constexpr bool mls = false;
     static constexpr const char* name = "linear";
-    /// The stencil's first node is floor(x - stencil_offset) (x in grid units).
-    static constexpr double stencil_offset = 0.0;
     /// D_p is not constant for this kernel: unused (mls == false).
     static constexpr double inertia_inverse = 0.0;
 
     /// First node of the stencil of x (grid units).
     template <class T>
     static int base(T x) {
-        return floor_to_int(x - T(stencil_offset));
+        return floor_to_int(x);
     }
     template <class T>
     static int weights(T x, std::array<T, 2>& w, std::array<T, 2>& dw) {
@@ -69,13 +67,11 @@ struct QuadraticKernel {
     static constexpr int support = 3;
     static constexpr bool mls = true;
     static constexpr const char* name = "quadratic";
-    /// The stencil's first node is floor(x - stencil_offset) (x in grid units).
-    static constexpr double stencil_offset = 0.5;
     static constexpr double inertia_inverse = 4.0;
 
     template <class T>
     static int base(T x) {
-        return floor_to_int(x - T(stencil_offset));
+        return floor_to_int(x - T(0.5));
     }
     template <class T>
     static int weights(T x, std::array<T, 3>& w, std::array<T, 3>& dw) {
@@ -89,7 +85,7 @@ struct QuadraticKernel {
     /// weights() for a batch of particles (core/lanes.h), the same operations lane by lane.
     template <class T>
     [[gnu::always_inline]] static LaneMask<T> weights(Lanes<T> x, std::array<Lanes<T>, 3>& w, std::array<Lanes<T>, 3>& dw) {
-        const LaneMask<T> base = floor_to_int<T>(x - T(stencil_offset));
+        const LaneMask<T> base = floor_to_int<T>(x - T(0.5));
         const Lanes<T> fx = x - __builtin_convertvector(base, Lanes<T>);
         const Lanes<T> a = T(1.5) - fx, b = fx - T(1), c = fx - T(0.5);
         w = {T(0.5) * a * a, T(0.75) - b * b, T(0.5) * c * c};
@@ -110,13 +106,11 @@ struct CubicKernel {
     static constexpr int support = 4;
     static constexpr bool mls = true;
     static constexpr const char* name = "cubic";
-    /// The stencil's first node is floor(x - stencil_offset) (x in grid units).
-    static constexpr double stencil_offset = 1.0;
     static constexpr double inertia_inverse = 3.0;
 
     template <class T>
     static int base(T x) {
-        return floor_to_int(x - T(stencil_offset));
+        return floor_to_int(x - T(1));
     }
     template <class T>
     static int weights(T x, std::array<T, 4>& w, std::array<T, 4>& dw) {
@@ -134,7 +128,7 @@ struct CubicKernel {
     /// weights() for a batch of particles (core/lanes.h), the same operations lane by lane.
     template <class T>
     [[gnu::always_inline]] static LaneMask<T> weights(Lanes<T> x, std::array<Lanes<T>, 4>& w, std::array<Lanes<T>, 4>& dw) {
-        const LaneMask<T> base = floor_to_int<T>(x - T(stencil_offset));
+        const LaneMask<T> base = floor_to_int<T>(x - T(1));
         const Lanes<T> fx = x - __builtin_convertvector(base, Lanes<T>);
         const Lanes<T> d0 = fx, d1 = fx - T(1), d2 = T(2) - fx, d3 = T(3) - fx;
         const Lanes<T> e0 = T(2) - d0, e3 = T(2) - d3;

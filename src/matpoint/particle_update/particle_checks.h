@@ -32,9 +32,6 @@ struct ChunkCheck {
     double value = 0;          ///< the offending value (cells beyond the domain)
     double kinetic = 0, potential = 0, collider_work = 0;
     T vmax2 = T(0);
-    /// The chunk's particles updated, and those of them now outside the chunk's particle block
-    /// (the next sort's movers: SparseGrid::expect_movers).
-    std::uint32_t updated = 0, movers = 0;
 
     void fail(std::size_t i, ParticleFault f, double v = 0) {
         if (failed >= 0) return;

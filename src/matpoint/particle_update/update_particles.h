@@ -53,8 +53,7 @@ class ParticleUpdater {
 public:
     ParticleUpdater(ParticleSet<T, dim>& p, const std::vector<Material<T, dim>>& materials, const SparseGrid<T, dim>& grid,
                     const StepPlan<T, dim>& plan, const std::vector<Collider<dim>>& colliders, double t, T dt)
-        : m_p(p), m_materials(materials), m_grid(grid), m_plan(plan), m_colliders(colliders), m_t(t), m_dt(dt), m_dx(grid.dx()),
-          m_stencil_offset(dispatch_kernel(plan.kernel, [](auto k) { return T(decltype(k)::stencil_offset); })),
+        : m_p(p), m_materials(materials), m_plan(plan), m_colliders(colliders), m_t(t), m_dt(dt), m_dx(grid.dx()),
           m_checks(grid.particle_blocks().size()) {}
 
     /// The update of the particles of one material run of particle block pb: call it for each
@@ -62,10 +61,8 @@ public:
     template <class Model>
     class Run {
     public:
-        Run(ParticleUpdater& u, ChunkCheck<T, dim>& check, const Model& model, const Material<T, dim>& mat, const IVec<dim>& block)
-            : m_u(u), m_check(check), m_model(model), m_mat(mat) {
-            for (int a = 0; a < dim; ++a) m_first[a] = T(block[a] << SparseGrid<T, dim>::block_shift);
-        }
+        Run(ParticleUpdater& u, ChunkCheck<T, dim>& check, const Model& model, const Material<T, dim>& mat)
+            : m_u(u), m_check(check), m_model(model), m_mat(mat) {}
         /// Particle i, with its velocity gradient C (anything with C(r, k)).
         template <class Gradient>
         [[gnu::always_inline]] void operator()(std::uint32_t i, const Gradient& C) {
@@ -104,62 +101,34 @@ public:
             const Domain<T, dim>& domain = m_u.m_plan.domain;
             const Vec<T, dim> clamped = x.cwiseMax(domain.min).cwiseMin(domain.max);
             p.x[i] = clamped;
-            // Still in its block: the first node of its stencil, floor(x_grid - offset), within the
-            // block's nodes, as SparseGrid::particle_block would floor it (compared unfloored).
-            const Vec<T, dim> xg = m_u.m_grid.to_grid(clamped);
-            bool stays = true;
-            for (int a = 0; a < dim; ++a) {
-                const T first = xg[a] - m_u.m_stencil_offset;
-                stays = stays && first >= m_first[a] && first < m_first[a] + T(SparseGrid<T, dim>::block_width);
-            }
-            ++m_updated;  // in the run, not the chunk: a register, not a store per particle
-            m_movers += !stays;
             if (beyond_domain(x, clamped, m_u.m_dx))
                 m_check.fail(i, ParticleFault::domain, double((x - clamped).cwiseAbs().maxCoeff() / m_u.m_dx));
             m_sums.add(p.m[i], clamped, v, m_u.m_plan.gravity);
         }
-        void finish() {
-            m_sums.into(m_check);
-            m_check.updated += m_updated;
-            m_check.movers += m_movers;
-        }
+        void finish() { m_sums.into(m_check); }
 
     private:
         ParticleUpdater& m_u;
         ChunkCheck<T, dim>& m_check;
         const Model& m_model;
         const Material<T, dim>& m_mat;
-        Vec<T, dim> m_first;  // the block's first node (grid units)
         RunSums<T, dim> m_sums;
-        std::uint32_t m_updated = 0, m_movers = 0;
     };
 
     template <class Model>
     Run<Model> run(std::size_t pb, const Model& model, const Material<T, dim>& mat) {
-        return Run<Model>(*this, m_checks[pb], model, mat, m_grid.particle_block_coords(pb));
+        return Run<Model>(*this, m_checks[pb], model, mat);
     }
     /// The checks of the whole pass (particle_checks.h).
     ParticleCheck result() const { return combine_checks(m_checks, m_p, m_materials); }
-    /// Per particle block, its particles that the pass moved out of it (SparseGrid::expect_movers);
-    /// unknown_movers where the pass did not update all of the block's particles.
-    std::vector<std::uint32_t> movers() const {
-        const auto& blocks = m_grid.particle_blocks();
-        std::vector<std::uint32_t> counts(m_checks.size());
-        for (std::size_t pb = 0; pb < counts.size(); ++pb)
-            counts[pb] = m_checks[pb].updated == blocks[pb].end - blocks[pb].begin ? m_checks[pb].movers
-                                                                                     : SparseGrid<T, dim>::unknown_movers;
-        return counts;
-    }
 
 private:
     ParticleSet<T, dim>& m_p;
     const std::vector<Material<T, dim>>& m_materials;
-    const SparseGrid<T, dim>& m_grid;
     const StepPlan<T, dim>& m_plan;
     const std::vector<Collider<dim>>& m_colliders;
     double m_t;
     T m_dt, m_dx;
-    T m_stencil_offset;  // the kernel's: its stencil's first node is floor(x_grid - offset)
     std::vector<ChunkCheck<T, dim>> m_checks;
 };
 

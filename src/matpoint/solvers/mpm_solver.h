@@ -63,12 +63,8 @@ public:
         check.collider_work += work;
         return check;
     }
-    /// Drops what the last step prepared from the particles it left (the next step's P2G made in
-    /// advance, the counts of the particles that left their blocks): they were changed from outside.
-    void discard_prepared() {
-        m_next_ready = false;
-        m_grid.forget_movers();
-    }
+    /// Drops the next step's P2G made in advance (the particles were changed from outside).
+    void discard_prepared() { m_next_ready = false; }
     /// Steps whose P2G came from the step before (G2P2G, g2p2g.h).
     std::size_t fused_steps() const { return m_fused_steps; }
 
@@ -82,7 +78,6 @@ public:
             {
                 StageTimer timer(c.times.sort);
                 const bool migrated = m_decomposition && m_decomposition->migrate(c.particles, m_grid, kernel);
-                if (migrated) m_grid.forget_movers();  // other particles, in other places
                 const std::size_t activations = m_grid.activation_count();
                 m_grid.rebuild(c.particles, kernel, m_plan.keep_old_velocity);  // sparse: only where matter is
                 if (m_decomposition)
@@ -120,15 +115,12 @@ public:
     }
     /// (3) then (4) particle by particle, in one pass over the particles: the same bits as the
     /// two stages one after the other (each particle's update reads only its own G2P result).
-    /// The next sort takes the pass's counts of the particles that left their blocks (nothing
-    /// moves the particles before it in step(); discard_prepared() where something does).
     ParticleCheck transfer_and_update(StepContext<T, dim>& c, T dt) {
         StageTimer timer(c.times.g2p_update);
         ParticleUpdater<T, dim> updater(c.particles, c.materials, m_grid, m_plan, c.colliders, double(c.time), dt);
         dispatch_kernel(m_plan.kernel, [&](auto kernel) {
             grid_to_particles<decltype(kernel)>(m_grid, c.materials, m_mpm, m_plan, c.particles, updater);
         });
-        m_grid.expect_movers(updater.movers());
         return updater.result();
     }
     /// (4) F or J, x, and the checks.
@@ -163,14 +155,12 @@ public:
                 fused(std::false_type{});
         });
         m_next_dt = dt_next;
-        m_grid.expect_movers(updater.movers());
         return updater.result();
     }
 
     /// Distributed runs: splits the whole set `p` (the same on every rank) over comm's ranks; from
     /// then on every step migrates, exchanges the halo and keeps the single process's order.
     void distribute(Communicator& comm, ParticleSet<T, dim>& p, const ParticleCodec<T, dim>& codec, double rebalance) {
-        m_grid.forget_movers();
         m_decomposition = std::make_unique<Decomposition<T, dim>>(comm, codec, rebalance);
         dispatch_kernel(m_plan.kernel, [&](auto kernel) { m_decomposition->distribute(p, m_grid, kernel); });
     }
