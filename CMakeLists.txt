@@ -36,6 +36,26 @@ if(MATPOINT_OPENVDB_MODULES)
   list(APPEND CMAKE_MODULE_PATH ${MATPOINT_OPENVDB_MODULES})
 endif()
 find_package(OpenVDB REQUIRED)
+# The Python module (Debian: pybind11-dev, python3-dev), for Debian's own python3 (where
+# python3-numpy and python3-h5py install), not another python3 first on PATH.
+if(NOT DEFINED PYTHON_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(PYTHON_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "The Python the module is built for")
+endif()
+if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "The Python the tests and scripts run")
+endif()
+find_package(pybind11 CONFIG QUIET)
+option(MATPOINT_PYTHON "Build the Python module into build/python/ (pybind11)" ${pybind11_FOUND})
+if(MATPOINT_PYTHON AND NOT pybind11_FOUND)
+  message(FATAL_ERROR "MATPOINT_PYTHON=ON, but pybind11 was not found (Debian: apt-get install pybind11-dev python3-dev)")
+endif()
+message(STATUS "matpoint: Python module: ${MATPOINT_PYTHON}")
+if(MATPOINT_PYTHON)
+  # The libraries link into the module as well as the executables. -fno-semantic-interposition:
+  # position-independent code that GCC may still inline across the core's functions as before
+  # (its default with -fPIC assumes any exported function can be replaced at load time).
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+endif()
 
 # ---- warnings and build flavour as INTERFACE targets -------------------------------------------
 add_library(matpoint_warnings INTERFACE)
@@ -69,6 +89,9 @@ if(MATPOINT_SANITIZE)
 endif()
 if(MATPOINT_NATIVE)
   target_compile_options(matpoint_flags INTERFACE -march=native)
+endif()
+if(MATPOINT_PYTHON AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(matpoint_flags INTERFACE -fno-semantic-interposition)
 endif()
 if(MATPOINT_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
@@ -180,6 +203,15 @@ target_compile_definitions(matpoint_app PRIVATE
   MATPOINT_VERIFICATION_RESULTS="${CMAKE_CURRENT_SOURCE_DIR}/docs/verification/results.csv")
 add_executable(matpoint src/app/main.cpp)
 target_link_libraries(matpoint PRIVATE matpoint_app matpoint::warnings)
+
+# The Python module `matpoint` (src/python): build/python/matpoint.cpython-*.so, imported with
+# PYTHONPATH=build/python.
+if(MATPOINT_PYTHON)
+  pybind11_add_module(matpoint_python MODULE src/python/matpoint_module.cpp)
+  set_target_properties(matpoint_python PROPERTIES OUTPUT_NAME matpoint LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)
+  target_include_directories(matpoint_python PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_link_libraries(matpoint_python PRIVATE matpoint_app matpoint::warnings)
+endif()
 
 # The verification studies' driver (scripts/verify runs it and draws the report).
 add_executable(matpoint_verify verify/matpoint_verify.cpp)

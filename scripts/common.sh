@@ -4,10 +4,11 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 BUILD_DIR="${MATPOINT_BUILD_DIR:-$ROOT/build}"
 
 # Debian 12 packages the build and the tests need.
-# OpenMPI for distributed runs (mpirun); Debian's python3 with h5py compares their caches in the tests.
+# OpenMPI for distributed runs (mpirun); Debian's python3 with h5py compares their caches in the tests;
+# pybind11 and Python's headers build the Python module (build/python).
 PACKAGES=(cmake g++ make ninja-build pkg-config libeigen3-dev libtbb-dev libcgal-dev libassimp-dev libhdf5-dev
           catch2 nlohmann-json3-dev libpng-dev libopenvdb-dev libboost-iostreams-dev
-          openmpi-bin libopenmpi-dev python3-h5py python3-numpy procps)
+          openmpi-bin libopenmpi-dev python3-h5py python3-numpy procps pybind11-dev python3-dev)
 
 install_missing_packages() {
   local missing=()

@@ -81,3 +81,23 @@ if(NOT MATPOINT_SANITIZE)
     set_tests_properties("mpi: ${case}" PROPERTIES SKIP_RETURN_CODE 77 LABELS mpi TIMEOUT 600)
   endforeach()
 endif()
+
+# The Python module (issue 20): pytest over every call of its README section, with the CLI beside it
+# for the bit-for-bit comparisons. The real clients: Debian's Blender imports a run with
+# tools/blender/matpoint_blender.py, pvpython opens its XDMF and .pvd (tests/clients); each skips (77)
+# where its client is not installed (scripts/test installs them).
+if(NOT MATPOINT_SANITIZE)
+  if(MATPOINT_PYTHON)
+    add_test(NAME "python: the matpoint module (Simulation, particles, run, open_cache; pytest)"
+             COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+    set_tests_properties("python: the matpoint module (Simulation, particles, run, open_cache; pytest)" PROPERTIES
+                         LABELS python TIMEOUT 600
+                         ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;MATPOINT_BINARY=$<TARGET_FILE:matpoint>;MATPOINT_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+  endif()
+  foreach(client blender paraview)
+    add_test(NAME "clients: ${client} opens a run"
+             COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/clients/test_clients.py
+                     $<TARGET_FILE:matpoint> ${PROJECT_SOURCE_DIR} ${client})
+    set_tests_properties("clients: ${client} opens a run" PROPERTIES SKIP_RETURN_CODE 77 LABELS clients TIMEOUT 600)
+  endforeach()
+endif()

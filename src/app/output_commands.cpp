@@ -25,19 +25,20 @@ namespace matpoint::app {
 namespace fs = std::filesystem;
 
 const char* const render_help =
-    "usage: matpoint render DIR --out FOLDER [--frames A:B] [--color-by material|body|speed|J|plastic]\n"
+    "usage: matpoint render DIR --out FOLDER [--frames A:B[:S]] [--color-by material|body|speed|J|plastic]\n"
     "                       [--camera auto|AZ,EL|EX,EY,EZ,TX,TY,TZ] [--size WxH] [--range LO:HI]\n"
     "                       [--video FILE.mp4] [--threads N]\n"
     "Draws frames of DIR/particles.h5 as FOLDER/frame_NNNNNN.png: particles as shaded sphere splats with\n"
     "depth over a ground plane with their shadows, the camera framing the domain (auto: azimuth 35, elevation\n"
     "25 degrees; AZ,EL in degrees; or an eye and a target in metres); 2D caches are drawn flat. --frames A:B\n"
-    "is inclusive, either side may be left out, negative counts from the end (-1: the last frame; default all).\n"
+    "is inclusive, either side may be left out, negative counts from the end (-1: the last frame; default all);\n"
+    "A:B:S takes every S-th frame from A (6:24:6: frames 6, 12, 18, 24).\n"
     "Speed [m/s] and J are coloured over LO:HI (default: 0 to the largest speed, or 1 -+ the largest |J - 1|,\n"
     "over the frames drawn). --size defaults to 960x540. --video encodes the frames with ffmpeg (H.264) at\n"
     "the scene's frame rate.\n";
 
 const char* const export_help =
-    "usage: matpoint export DIR --format ply|vtk|vdb|obj --out FOLDER [--frames A:B] [--particles fluid|all]\n"
+    "usage: matpoint export DIR --format ply|vtk|vdb|obj --out FOLDER [--frames A:B[:S]] [--particles fluid|all]\n"
     "                       [--smooth N] [--voxel F] [--threads N]\n"
     "Writes frames of DIR/particles.h5 for other tools:\n"
     "  ply  FOLDER/frame_NNNNNN.ply  binary point clouds (x y z, vx vy vz, mass, J, material, body, id)\n"
@@ -47,7 +48,8 @@ const char* const export_help =
     "The surface is the half contour of the particles' volume fraction (cubic kernel, support twice the\n"
     "particle spacing), rebuilt as a signed-distance band, smoothed by N mean-curvature steps (default 1)\n"
     "on voxels of F times the spacing (default 0.5). --particles all meshes every particle (default:\n"
-    "those of fluid materials, or all where the scene has none).\n";
+    "those of fluid materials, or all where the scene has none). --frames as for render: A:B inclusive,\n"
+    "A:B:S every S-th frame from A, negative from the end.\n";
 
 namespace {
 

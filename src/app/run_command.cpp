@@ -208,6 +208,7 @@ bool advance_frame(Simulation<T, dim>& sim, const RunOptions& o, int f, double t
             return true;
         } catch (const SimulationError& e) {
             if (!o.retry || attempt == max_retries) {
+                if (o.failure) *o.failure = e.what();
                 if (Communicator::world().root())
                     std::fprintf(stderr, "%smatpoint: simulation failed: %s (frames 0..%d in %s are intact)\n",
                              !o.quiet && tty ? "\n" : "", e.what(), f - 1, out.string().c_str());
@@ -379,7 +380,13 @@ int run_scene(const RunOptions& o) {
     fs::path out;
     // Rank 0 reads and checks the scene and the output folder; the other ranks load it after.
     auto load = [&] {
-        scene.emplace(load_scene(o.scene, o.overrides));
+        if (o.scene_data.is_null()) {
+            scene.emplace(load_scene(o.scene, o.overrides));
+        } else {
+            nlohmann::json data = o.scene_data;
+            apply_overrides(data, o.overrides, o.scene);
+            scene.emplace(load_scene_json(std::move(data), o.scene));
+        }
         std::visit([&](auto& s) { out = o.out.empty() ? fs::path("out") / s.info.name : fs::path(o.out); }, *scene);
     };
     if (int code = on_root(comm, [&] {

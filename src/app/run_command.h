@@ -14,7 +14,11 @@
 namespace matpoint::app {
 
 struct RunOptions {
-    std::string scene;
+    std::string scene;  ///< the scene file (with scene_data: the name its messages use)
+    /// The scene itself, where it is not read from a file (the Python module's dicts; null: read `scene`).
+    nlohmann::json scene_data;
+    /// Where a failed run (exit 3) leaves the reason it printed (the Python module raises it), if not null.
+    std::string* failure = nullptr;
     std::string out;  ///< empty: out/<scene name>
     std::vector<std::string> overrides;
     int threads = 0;  ///< 0: all cores

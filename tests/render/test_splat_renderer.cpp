@@ -154,4 +154,13 @@ TEST_CASE("render: PNG round trip and input errors", "[render][io]") {
     CHECK_THROWS_AS(select_frames("3:9", 5), InputError);
     CHECK_THROWS_AS(select_frames("3:1", 5), InputError);
     CHECK_THROWS_AS(select_frames("x", 5), InputError);
+    // A:B:S, the stride a user asks for with --frames 6:24:6.
+    CHECK(select_frames("6:24:6", 30) == std::vector<int>{6, 12, 18, 24});
+    CHECK(select_frames("1:4:2", 5) == std::vector<int>{1, 3});
+    CHECK(select_frames("::2", 5) == std::vector<int>{0, 2, 4});
+    CHECK(select_frames("-3::1", 5) == std::vector<int>{2, 3, 4});
+    CHECK_THROWS_AS(select_frames("0:4:0", 5), InputError);
+    CHECK_THROWS_AS(select_frames("0:4:", 5), InputError);
+    CHECK_THROWS_AS(select_frames("0:4:x", 5), InputError);
+    CHECK_THROWS_AS(select_frames("0:4:-1", 5), InputError);
 }

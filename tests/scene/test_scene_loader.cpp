@@ -107,7 +107,11 @@ TEST_CASE("scene: bad input is one line naming the file and the JSON pointer", "
     CHECK(error_of(dam_break(), {"/solver/kernal=\"cubic\""}).find(f + "/solver/kernal: unknown key \"kernal\"") == 0);
     CHECK(error_of(dam_break(), {"/bodies/0/material=\"lava\""}).find(f + "/bodies/0/material: unknown material \"lava\" (known: ") == 0);
     CHECK(error_of(dam_break(), {"/bodies/0/shape/max=[1.3, 0.6]"}) ==
-          f + "/bodies/0/shape: body \"water\" extends outside the domain");
+          f + "/bodies/0/shape: body \"water\" extends outside the domain: its bounds [0, 0] to [1.3, 0.6] against the "
+              "domain's [0, 0] to [1, 1] (beyond it by 0.3 m above in x)");
+    // Every axis it crosses, below and above (a mesh in Z-up coordinates in a Y-up scene).
+    CHECK(error_of(dam_break(), {"/bodies/0/shape/min=[-0.25, -0.5]", "/bodies/0/shape/max=[0.3, 1.5]"}).find(
+              "(beyond it by 0.25 m below in x, 0.5 m below in y, 0.5 m above in y)") != std::string::npos);
     CHECK(error_of(dam_break(), {"/bodies/1/initial_state=\"hydrostatic\""}).find(
               f + "/bodies/1/initial_state: \"hydrostatic\" needs a volumetric_fluid material") == 0);
     CHECK(error_of(dam_break(), {"/solver/cfl=2"}) == f + "/solver/cfl: must be at most 1 with MPM bodies, got 2");

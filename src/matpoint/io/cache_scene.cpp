@@ -77,7 +77,7 @@ CacheScene read_cache_scene(const std::string& dir_or_file) {
 
 std::vector<int> select_frames(const std::string& spec, int frames, const char* option) {
     auto bad = [&]() {
-        return InputError(std::string(option) + ": expected A:B, A, or -1 for the last frame (the cache holds frames 0.." +
+        return InputError(std::string(option) + ": expected A:B, A:B:STRIDE, A, or -1 for the last frame (the cache holds frames 0.." +
                           std::to_string(frames - 1) + "), got \"" + spec + "\"");
     };
     auto parse = [&](const std::string& t, int fallback) {
@@ -90,16 +90,25 @@ std::vector<int> select_frames(const std::string& spec, int frames, const char* 
         return int(k);
     };
     int a = 0, b = frames - 1;
+    long stride = 1;
     const std::size_t colon = spec.find(':');
     if (colon == std::string::npos) {
         if (!spec.empty()) a = b = parse(spec, 0);
     } else {
+        const std::size_t second = spec.find(':', colon + 1);
         a = parse(spec.substr(0, colon), 0);
-        b = parse(spec.substr(colon + 1), frames - 1);
+        b = parse(spec.substr(colon + 1, second == std::string::npos ? std::string::npos : second - colon - 1), frames - 1);
+        if (second != std::string::npos) {
+            // A:B:S, the stride S >= 1 (B is the last frame drawn only where S divides B - A).
+            const std::string s = spec.substr(second + 1);
+            char* end = nullptr;
+            stride = std::strtol(s.c_str(), &end, 10);
+            if (s.empty() || !end || *end || stride < 1) throw bad();
+        }
     }
     if (a > b) throw bad();
     std::vector<int> out;
-    for (int k = a; k <= b; ++k) out.push_back(k);
+    for (long k = a; k <= b; k += stride) out.push_back(int(k));
     return out;
 }
 

@@ -31,7 +31,7 @@ struct CacheScene {
 CacheScene read_cache_scene(const std::string& dir_or_file);
 
 /// Frame indices of `spec` among `frames` frames: "A:B" (inclusive, either side may be left out),
-/// "A", or "" (all); negative values count from the end (-1 is the last frame). Throws InputError
+/// "A:B:S" (every S-th from A, S >= 1), "A", or "" (all); negative values count from the end (-1 is the last frame). Throws InputError
 /// naming the option and the valid range.
 std::vector<int> select_frames(const std::string& spec, int frames, const char* option = "--frames");
 

@@ -357,6 +357,29 @@ void parse_colliders(JsonReader& root, SceneSpec<T, dim>& spec) {
 
 // ---- validate: what only the whole scene shows -----------------------------------------------
 
+/// How a body's bounds [lo, hi] leave the domain: both boxes, then the axes it crosses and by how
+/// much, e.g. ": its bounds [-0.1, 0, 0] to [0.1, 0.3, 0.2] against the domain's [0, 0, 0] to
+/// [1, 1, 1] (beyond it by 0.1 m below in x)" (a mesh in Z-up coordinates shows at once).
+template <class T, int dim>
+std::string outside_by(const Vec<double, dim>& lo, const Vec<double, dim>& hi, const Domain<T, dim>& domain) {
+    auto point = [](const auto& p) {
+        std::string s = "[";
+        for (int a = 0; a < dim; ++a) s += (a ? ", " : "") + format_number(double(p[a]));
+        return s + "]";
+    };
+    std::string beyond;
+    for (int a = 0; a < dim; ++a) {
+        const char* axis = a == 0 ? "x" : a == 1 ? "y" : "z";
+        auto add = [&](double by, const char* side) {
+            beyond += (beyond.empty() ? "" : ", ") + format_number(by) + " m " + side + " in " + axis;
+        };
+        if (lo[a] < double(domain.min[a])) add(double(domain.min[a]) - lo[a], "below");
+        if (hi[a] > double(domain.max[a])) add(hi[a] - double(domain.max[a]), "above");
+    }
+    return ": its bounds " + point(lo) + " to " + point(hi) + " against the domain's " + point(domain.min) + " to " +
+           point(domain.max) + " (beyond it by " + beyond + ")";
+}
+
 /// Bodies inside the domain, the particle count within the machine's memory and the index
 /// limit (checked body by body, before anything is sampled), the CFL number with MPM bodies.
 template <class T, int dim>
@@ -366,7 +389,8 @@ void validate(const SceneSpec<T, dim>& spec) {
     for (const BodySpec<dim>& body : spec.bodies) {
         if ((body.shape.bounds_min().array() < spec.domain.min.array()).any() ||
             (body.shape.bounds_max().array() > spec.domain.max.array()).any())
-            throw InputError(file + ": " + body.shape_pointer + ": body \"" + body.name + "\" extends outside the domain");
+            throw InputError(file + ": " + body.shape_pointer + ": body \"" + body.name + "\" extends outside the domain" +
+                             outside_by(body.shape.bounds_min(), body.shape.bounds_max(), spec.domain));
         // Expected particles x bytes per particle, with half again for the grid and the sampling's
         // candidate points.
         expected_particles += body.shape.volume() * body.particles_per_cell / std::pow(spec.dx, dim);

@@ -2,6 +2,7 @@
 /// The orchestrator of a run: the clock, the adaptive time step, the checks and the energy
 /// budget, the checkpoint state, and the order in which the solvers step. The solvers
 /// (solvers/) own their grids and stages; Simulation decides once, in start(), which of them run.
+#include <array>
 #include <atomic>
 #include <memory>
 #include <optional>
@@ -65,6 +66,8 @@ enum class StepSequence {
 /// nobody pays for), and scenes with moving colliders beside a projection fluid.
 struct EnergyBudget {
     bool active = false;
+    /// collider_work: the work of moving colliders, and of callers that changed the particles
+    /// between steps (Simulation::particles_changed).
     double initial = 0, collider_work = 0, max_kinetic = 0, slack = 0;
     double bound() const { return initial + collider_work; }
     double allowance() const { return 0.25 * max_kinetic + slack; }
@@ -143,7 +146,8 @@ public:
 
     // ---- stepping -----------------------------------------------------------------------------
     /// dt = min(cfl dx / max|v_p|, each material's stable dt, dt_max) or the fixed `solver.dt`,
-    /// times dt_scale (1 unless a retry after a blow-up halved it), cut to land on t_end.
+    /// times dt_scale (1 unless a retry after a blow-up halved it), cut to land on t_end
+    /// (t_end = infinity: that dt uncut).
     T next_dt(T t_end) const;
     void set_dt_scale(T s) { m_dt_scale = s; }
     T dt_scale() const { return m_dt_scale; }
@@ -187,6 +191,13 @@ public:
     }
     /// Recomputes max |v_p| (after particles were changed from outside the step; collective).
     void refresh_max_speed();
+    /// E = sum 1/2 m |v|^2 - sum m g.x [J] of the particles: what the energy check bounds (collective).
+    double mechanical_energy() const;
+    /// After a caller moved particles or changed their velocities between steps (the Python
+    /// module's writable views): `before` is mechanical_energy() before the change. The change is
+    /// work done from outside, added to the energy bound like a collider's; max |v_p| is refreshed
+    /// for the next dt and what the MPM solver prepared from the old particles is dropped.
+    void particles_changed(double before);
 
     // ---- distributed runs (mpirun; distributed/decomposition.h) -------------------------------
     /// Why this scene cannot run on several ranks (names the body), or "" where it can: the MPM
@@ -270,6 +281,8 @@ private:
     std::string failure_message(std::int64_t index, const std::string& what) const;
     /// Storage index of the particle with the largest |v| (a NaN counts as largest).
     std::int64_t fastest_particle() const;
+    /// sum 1/2 m |v|^2 and -sum m g.x of the particles [J] (collective).
+    std::array<double, 2> kinetic_and_potential() const;
     void start_plastic_state();
     void start_energy_budget();
     /// start() has run: it builds at least one solver.

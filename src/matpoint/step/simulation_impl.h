@@ -159,6 +159,7 @@ T Simulation<T, dim>::next_dt(T t_end) const {
     }
     dt *= m_dt_scale;
     if (m_solver.fixed_dt > 0 || remaining <= dt * T(1 + 1e-6)) return step_or_rest(remaining, dt);
+    if (!(remaining < std::numeric_limits<T>::infinity())) return dt;  // no end to land on
     return remaining / std::ceil(remaining / dt);  // adaptive: equal steps to t_end
 }
 
@@ -468,6 +469,36 @@ void Simulation<T, dim>::refresh_max_speed() {
     for (const auto& v : m_particles.v) v2 = std::max(v2, v.squaredNorm());
     if (m_comm) v2 = T(m_comm->max(double(v2)));
     m_max_speed = std::sqrt(v2);
+}
+
+template <class T, int dim>
+std::array<double, 2> Simulation<T, dim>::kinetic_and_potential() const {
+    const ParticleSet<T, dim>& p = m_particles;
+    std::vector<double> E = {0, 0};
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        const double m = double(p.m[i]);
+        E[0] += 0.5 * m * double(p.v[i].squaredNorm());
+        E[1] -= m * double(m_plan.gravity.dot(p.x[i]));
+    }
+    if (m_comm) m_comm->sum(E);
+    return {E[0], E[1]};
+}
+
+template <class T, int dim>
+double Simulation<T, dim>::mechanical_energy() const {
+    const std::array<double, 2> E = kinetic_and_potential();
+    return E[0] + E[1];
+}
+
+template <class T, int dim>
+void Simulation<T, dim>::particles_changed(double before) {
+    if (m_energy.active) {
+        const std::array<double, 2> E = kinetic_and_potential();
+        m_energy.collider_work += E[0] + E[1] - before;
+        m_energy.max_kinetic = std::max(m_energy.max_kinetic, E[0]);  // the allowance scales with it
+    }
+    refresh_max_speed();
+    if (m_mpm) m_mpm->discard_prepared();
 }
 
 template <class T, int dim>
