@@ -207,8 +207,11 @@ target_link_libraries(matpoint PRIVATE matpoint_app matpoint::warnings)
 # The Python module `matpoint` (src/python): build/python/matpoint.cpython-*.so, imported with
 # PYTHONPATH=build/python.
 if(MATPOINT_PYTHON)
-  pybind11_add_module(matpoint_python MODULE src/python/matpoint_module.cpp)
-  set_target_properties(matpoint_python PROPERTIES OUTPUT_NAME matpoint LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)
+  # NO_EXTRAS: no link-time optimisation of the one binding file (16 s of a serial LTO link for
+  # nothing: the core it calls is in the static libraries); symbols hidden as pybind11 advises.
+  pybind11_add_module(matpoint_python MODULE NO_EXTRAS src/python/matpoint_module.cpp)
+  set_target_properties(matpoint_python PROPERTIES OUTPUT_NAME matpoint LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python
+                                                   CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
   target_include_directories(matpoint_python PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   target_link_libraries(matpoint_python PRIVATE matpoint_app matpoint::warnings)
 endif()

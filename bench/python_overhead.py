@@ -1,5 +1,5 @@
-"""The Python module's cost per step against the CLI's: the same scene stepped by `matpoint bench`
-(C++ alone), by sim.advance_to (the loop in C++, the GIL released and taken back once per step for
+"""The Python module's cost per step against the CLI's: the same scene stepped by `matpoint run`
+(C++ alone, its stepping time over one frame), by sim.advance_to (the loop in C++, the GIL released and taken back once per step for
 Ctrl-C and the progress callback) and by a Python loop of sim.step(), at two sizes, alternating.
 
     PYTHONPATH=build/python /usr/bin/python3 bench/python_overhead.py [--rounds 3]
@@ -26,14 +26,21 @@ def scene(ppc, dx):
                         "shape": {"type": "box", "min": [0.15, 0.1], "max": [0.35, 0.3]}}]}
 
 
-def cli_us_per_step(path, steps):
-    out = subprocess.run([os.path.join(ROOT, "build", "matpoint"), "bench", path, "--threads", "1", "--steps", str(steps)],
-                         capture_output=True, text=True, check=True).stdout
-    n = re.search(r": (\d+) particles", out)
-    ns = re.search(r"([0-9.]+) ns per particle-step", out)
-    if not n or not ns:
-        raise SystemExit("could not read the bench output:\n" + out)
-    return float(ns.group(1)) * int(n.group(1)) / 1e3
+def cli_us_per_step(path, steps, work):
+    """`matpoint run` over `steps` steps in one frame: its closing line's steps and seconds
+    (the frames' stepping only, as advance_to)."""
+    with open(path) as f:
+        s = json.load(f)
+    s["end_time"], s["frame_rate"] = steps * 1e-4, 1.0 / (steps * 1e-4)
+    one = os.path.join(work, "one.json")
+    with open(one, "w") as f:
+        json.dump(s, f)
+    out = subprocess.run([os.path.join(ROOT, "build", "matpoint"), "run", one, "--threads", "1", "--quiet", "--force",
+                          "--out", os.path.join(work, "run")], capture_output=True, text=True, check=True).stdout
+    m = re.search(r"frames of (\d+) particles .* ([0-9.e+-]+) particle-steps/s", out)
+    if not m:
+        raise SystemExit("could not read the run's closing line:\n" + out)
+    return 1e6 * int(m.group(1)) / float(m.group(2))
 
 
 def main():
@@ -50,7 +57,7 @@ def main():
         n = len(matpoint.Simulation(s, threads=1))
         rows = {"cli": [], "advance_to": [], "step": []}
         for _ in range(a.rounds):
-            rows["cli"].append(cli_us_per_step(path, a.steps))
+            rows["cli"].append(cli_us_per_step(path, a.steps, work))
             sim = matpoint.Simulation(s, threads=1)
             sim.advance_to(10 * 1e-4)
             t0 = time.perf_counter()

@@ -36,6 +36,15 @@ add_executable(matpoint_tests
   export/test_exports.cpp
   app/test_run_command.cpp
   app/test_output_commands.cpp)
+if(MATPOINT_SANITIZE)
+  # The sanitizer suite runs none of these files' cases (its TEST_SPEC below; listed with
+  # `matpoint_tests SPEC --list-tests -v high`): left out of its build, they were a third of its
+  # instrumented compile. A [2d] case added to one of them runs in the plain suite only.
+  get_target_property(sources matpoint_tests SOURCES)
+  list(REMOVE_ITEM sources p2g/test_particles_to_grid.cpp p2g/test_transfer_paths.cpp p2g/test_particles_to_mac.cpp
+                           g2p/test_grid_to_particles.cpp geometry/test_mesh.cpp)
+  set_target_properties(matpoint_tests PROPERTIES SOURCES "${sources}")
+endif()
 target_link_libraries(matpoint_tests PRIVATE matpoint_app matpoint::warnings Catch2::Catch2)
 target_compile_definitions(matpoint_tests PRIVATE
   MATPOINT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

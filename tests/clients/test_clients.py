@@ -98,10 +98,11 @@ def case_paraview(work):
 
 def virtual_display():
     """An Xvfb server on a free display, once it accepts connections (-displayfd: it writes its
-    display number when ready). xvfb-run -a picks :99 and races a server still shutting down
-    there: 3 of 10 runs back to back aborted with "bad X server connection"."""
+    display number when ready). -noreset: pvpython opens and closes a first connection to test
+    OpenGL, and a server that resets when its last client leaves refuses the render window's
+    connection in that gap ("bad X server connection", abort: 1 of 8 runs without it, 0 of 12 with)."""
     r, w = os.pipe()
-    server = subprocess.Popen(["Xvfb", "-displayfd", str(w), "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
+    server = subprocess.Popen(["Xvfb", "-displayfd", str(w), "-screen", "0", "1024x768x24", "-nolisten", "tcp", "-noreset"],
                               pass_fds=(w,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     os.close(w)
     number = b""
