@@ -228,7 +228,9 @@ public:
             using Sim = std::decay_t<decltype(s)>;
             using T = typename Sim::scalar;
             constexpr py::ssize_t d = Sim::dimension;
-            auto& p = const_cast<ParticleSet<T, d>&>(std::as_const(s).particles());  // the step's arrays
+            // The step's arrays, through the const accessor: the mutable one drops what G2P2G
+            // prepared, which only a write has to (particles_changed, before the next step).
+            auto& p = const_cast<ParticleSet<T, d>&>(std::as_const(s).particles());
             const std::size_t n = p.size();
             auto track = [&](auto& vec, py::array array, bool writable) {
                 if (!writable) py::detail::array_proxy(array.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
@@ -236,6 +238,9 @@ public:
                     m_energy_before = s.mechanical_energy();
                     m_edited = true;
                 }
+                if (m_views.size() >= 256)  // a script reading views in a loop between steps: forget the dead ones
+                    m_views.erase(std::remove_if(m_views.begin(), m_views.end(), [](HandedOut& h) { return h.array().is_none(); }),
+                                  m_views.end());
                 m_views.push_back({py::weakref(array), held, &vec, [&vec]() -> std::shared_ptr<void> {
                                        using V = std::decay_t<decltype(vec)>;
                                        auto kept = std::make_shared<V>(std::move(vec));

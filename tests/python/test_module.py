@@ -177,6 +177,14 @@ def test_particle_views_are_zero_copy_and_read_only_where_not_state_a_script_set
             p[key][0] = 1
     with pytest.raises(KeyError, match="stores: position"):
         p["plastic"]
+    # Many views read between steps (a script polling): the dead ones are forgotten, the live kept.
+    live = [p["J"] for _ in range(300)]
+    for _ in range(1000):
+        p["position"].sum()
+    before = live[-1].copy()
+    sim.step()
+    assert all(v.tobytes() == before.tobytes() and not v.flags.writeable for v in live)
+    del live
     # Views keep the simulation alive.
     v = matpoint.Simulation(JELLY).particles["velocity"]
     assert v.shape[1] == 2 and v.sum() == 0
