@@ -15,6 +15,7 @@ import time
 
 import bpy
 import h5py
+import mathutils
 import numpy as np
 
 run = sys.argv[sys.argv.index("--") + 1]
@@ -33,6 +34,10 @@ assert result == {"FINISHED"}, result
 scene = bpy.context.scene
 particles = bpy.data.objects["matpoint particles"]
 assert scene.frame_start == 1 and scene.frame_end == len(frames), (scene.frame_start, scene.frame_end)
+# The cache's up (+y: the default scene's gravity is -y) is Blender's +Z, its x stays x.
+world = particles.matrix_world.to_3x3()
+assert (world @ mathutils.Vector((0, 1, 0)) - mathutils.Vector((0, 0, 1))).length < 1e-6, world
+assert (world @ mathutils.Vector((1, 0, 0)) - mathutils.Vector((1, 0, 0))).length < 1e-6, world
 
 
 def attribute(mesh, name, width):
@@ -98,6 +103,13 @@ mesh0 = obj_surface.data
 faces0 = len(mesh0.polygons)
 scene.frame_set(1 + last)
 assert obj_surface.data != mesh0 and len(obj_surface.data.polygons) > 0 and faces0 > 0
+# The surface in the cache's axes, as the particles: its vertices within the particles' box (+ 2 dx).
+verts = np.zeros(3 * len(obj_surface.data.vertices))
+obj_surface.data.vertices.foreach_get("co", verts)
+verts = verts.reshape(-1, 3)
+ref = reference[last]["position"]
+assert np.all(verts.min(axis=0) > ref.min(axis=0) - 0.1) and np.all(verts.max(axis=0) < ref.max(axis=0) + 0.1)
+assert obj_surface.rotation_quaternion == particles.rotation_quaternion
 assert vdb_surface.type == "VOLUME" and vdb_surface.data.is_sequence
 assert vdb_surface.data.frame_duration == last + 1, vdb_surface.data.frame_duration
 for k in (0, last):  # Blender frame 1 + k reads the file of cache frame k

@@ -10,6 +10,8 @@ File > Import > matpoint cache (particles.h5) runs bpy.ops.matpoint.import_cache
   speed, J, material, body, and plastic where the cache has it) follow the timeline: Blender frame
   frame_start + k shows cache frame k (read from DIR/particles.h5 on each frame change);
 - sets the scene's frame range and frame rate to the cache's (set_timeline);
+- rotates the objects so that the cache's up (against gravity, +y in matpoint's scenes) is
+  Blender's +Z (z_up; vertices and attributes stay in the cache's axes, in object space);
 - optionally instances a sphere of the particle radius on every vertex (Geometry Nodes, `spheres`),
   with a ready material "matpoint colour" coloured by an attribute (`color_by`: speed, J, material...);
 - imports the surfaces `matpoint export DIR --format vdb|obj --out DIR/SUB` wrote in any sub-folder
@@ -24,6 +26,7 @@ import os
 import re
 
 import bpy
+import mathutils
 from bpy.app.handlers import persistent
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 
@@ -76,6 +79,7 @@ def read_header(path):
             "times": [float(f["frames"][k].attrs["time"]) for k in frames],
             "dx": float(f.attrs["dx"]),
             "frame_rate": float(scene.get("frame_rate", 30)),
+            "gravity": [float(g) for g in scene.get("gravity", [])],
             "ppc": max([b.get("particles_per_cell", 8) for b in scene.get("bodies", [])] or [8]),
             "materials": [_text(m) for m in f.attrs.get("materials", [])],
             "bodies": [_text(b) for b in f.attrs.get("bodies", [])],
@@ -172,10 +176,11 @@ def surface_sequences(directory):
 def load_obj_mesh(path, name):
     """One OBJ file's mesh data (Blender's OBJ importer), without the object it makes."""
     before = set(bpy.data.objects)
+    # In the cache's own axes (no Y-up conversion): the object's rotation maps them, as for the particles.
     if hasattr(bpy.ops.wm, "obj_import"):
-        bpy.ops.wm.obj_import(filepath=path)
+        bpy.ops.wm.obj_import(filepath=path, forward_axis="Y", up_axis="Z")
     else:
-        bpy.ops.import_scene.obj(filepath=path)
+        bpy.ops.import_scene.obj(filepath=path, axis_forward="Y", axis_up="Z")
     made = [o for o in bpy.data.objects if o not in before]
     mesh = made[0].data if made else bpy.data.meshes.new(name)
     mesh.name = name
@@ -202,7 +207,23 @@ def show_surface_frame(obj, scene_frame):
     obj["matpoint_shown"] = f
 
 
-def import_surfaces(context, directory, frame_start, collection):
+def up_rotation(header):
+    """The rotation that turns the cache's up (against gravity; +y without gravity, as the scenes
+    are written) into Blender's +Z."""
+    g = header["gravity"] + [0.0] * (3 - len(header["gravity"]))
+    up = -mathutils.Vector(g[:3])
+    if up.length == 0:
+        up = mathutils.Vector((0.0, 1.0, 0.0))
+    return up.normalized().rotation_difference(mathutils.Vector((0.0, 0.0, 1.0)))
+
+
+def place(obj, rotation):
+    if rotation is not None:
+        obj.rotation_mode = "QUATERNION"
+        obj.rotation_quaternion = rotation
+
+
+def import_surfaces(context, directory, frame_start, collection, rotation):
     made = []
     for folder, ext, files in surface_sequences(directory):
         name = "matpoint " + os.path.basename(folder)
@@ -221,6 +242,7 @@ def import_surfaces(context, directory, frame_start, collection):
             obj = bpy.data.objects.new(name, bpy.data.meshes.new(name))
             obj["matpoint_surface"] = json.dumps({str(k): v for k, v in files.items()})
             obj["matpoint_frame_start"] = frame_start
+        place(obj, rotation)
         collection.objects.link(obj)
         if ext == "obj":
             show_surface_frame(obj, context.scene.frame_current)
@@ -301,6 +323,9 @@ class MATPOINT_OT_import_cache(bpy.types.Operator):
     radius: FloatProperty(name="Radius", default=0.0, min=0.0, description="sphere radius [m]; 0: half the particle spacing")
     color_by: EnumProperty(name="Colour by", items=COLOR_BY, default="speed")
     surfaces: BoolProperty(name="Surfaces", default=True, description="the VDB/OBJ sequences exported into sub-folders")
+    z_up: BoolProperty(name="Z up", default=True,
+                       description="rotate the objects so that the cache's up (against gravity) is Blender's +Z "
+                                   "(the vertices and attributes stay in the cache's axes)")
 
     def invoke(self, context, event):
         context.window_manager.fileselect_add(self)
@@ -331,6 +356,8 @@ class MATPOINT_OT_import_cache(bpy.types.Operator):
         obj["matpoint_times"] = header["times"]
         obj["matpoint_materials"] = header["materials"]
         obj["matpoint_bodies"] = header["bodies"]
+        rotation = up_rotation(header) if self.z_up else None
+        place(obj, rotation)
         collection.objects.link(obj)
         if self.set_timeline:
             scene.frame_start = self.frame_start
@@ -351,7 +378,8 @@ class MATPOINT_OT_import_cache(bpy.types.Operator):
             spacing = header["dx"] / header["ppc"] ** (1.0 / header["dim"])
             modifier = obj.modifiers.new("matpoint spheres", "NODES")
             modifier.node_group = sphere_nodes(self.radius or 0.5 * spacing, mat)
-        made = import_surfaces(context, os.path.dirname(os.path.abspath(path)), self.frame_start, collection) if self.surfaces else []
+        made = import_surfaces(context, os.path.dirname(os.path.abspath(path)), self.frame_start, collection,
+                               rotation) if self.surfaces else []
         self.report({"INFO"}, "matpoint: %s: %d particles, %d frames%s" % (
             path, header["count"], header["frames"], ", surfaces: " + ", ".join(o.name for o in made) if made else ""))
         return {"FINISHED"}
