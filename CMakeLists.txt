@@ -181,6 +181,7 @@ target_link_libraries(matpoint_export
 
 # ---- scene: JSON scenes and materials -> Simulation ---------------------------------------------
 add_library(matpoint_scene STATIC
+  src/matpoint/scene/scene_build.cpp
   src/matpoint/scene/scene_loader.cpp)
 add_library(matpoint::scene ALIAS matpoint_scene)
 target_compile_definitions(matpoint_scene PRIVATE

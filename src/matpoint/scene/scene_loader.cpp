@@ -16,6 +16,7 @@
 #include "matpoint/core/json_reader.h"
 #include "matpoint/geometry/shapes.h"
 #include "matpoint/scene/scene_json.h"
+#include "matpoint/scene/scene_spec.h"
 
 namespace matpoint {
 
@@ -73,48 +74,6 @@ inline constexpr NameTable<Sampling, 3> sampling_names{
     {{Sampling::grid, "grid"}, {Sampling::jittered, "jittered"}, {Sampling::poisson, "poisson"}}};
 
 // ---- parse: JSON -> SceneSpec (every key read, defaults filled in, the resolved scene) -------------
-
-/// One body as read: its material (an index into SceneSpec::materials), shape and start state.
-template <int dim>
-struct BodySpec {
-    std::string name;
-    int material = -1;
-    Shape<dim> shape;
-    double particles_per_cell = 0;
-    Sampling sampling = Sampling::grid;
-    int seed = 1;
-    Vec<double, dim> velocity = Vec<double, dim>::Zero();
-    AngularVec<double, dim> angular_velocity = AngularVec<double, dim>::Zero();
-    bool hydrostatic = false;
-    std::optional<bool> slip;  ///< `coupling.slip`: how a projection liquid flows along this MPM body
-    bool fixed = false;        ///< `fixed`: held in place (BodyInfo::fixed)
-    std::string shape_pointer, ppc_pointer, initial_pointer;  ///< for the messages of validate and build
-};
-
-template <int dim>
-struct ColliderSpec {
-    Shape<dim> shape;
-    BoundaryMode mode = BoundaryMode::slip;
-    double friction = 0;
-    Vec<double, dim> velocity = Vec<double, dim>::Zero();
-    AngularVec<double, dim> angular_velocity = AngularVec<double, dim>::Zero();
-};
-
-/// A scene read from JSON, before anything is sampled.
-template <class T, int dim>
-struct SceneSpec {
-    SceneInfo info;  ///< info.file: the scene file, for every message
-    Domain<double, dim> domain;
-    double dx = 0;
-    Vec<double, dim> gravity = Vec<double, dim>::Zero();
-    SolverSettings solver;
-    FluidSolver fluid = FluidSolver::mpm;  ///< `solver.fluid`: how volumetric_fluid materials run
-    std::string cfl_pointer = "/solver/cfl";
-    std::vector<Material<T, dim>> materials;  ///< in the order bodies first name them
-    std::vector<BodySpec<dim>> bodies;
-    std::vector<ColliderSpec<dim>> colliders;
-    json resolved;  ///< the scene after --set, with defaults and materials filled in
-};
 
 /// domain.boundary and domain.friction: one value for every face, or an object of faces ("x-",
 /// "x+", "y-", "y+", and in 3D "z-", "z+") with an optional "default" for the faces not named.
@@ -360,21 +319,17 @@ void parse_colliders(JsonReader& root, SceneSpec<T, dim>& spec) {
 /// How a body's bounds [lo, hi] leave the domain: both boxes, then the axes it crosses and by how
 /// much, e.g. ": its bounds [-0.1, 0, 0] to [0.1, 0.3, 0.2] against the domain's [0, 0, 0] to
 /// [1, 1, 1] (beyond it by 0.1 m below in x)" (a mesh in Z-up coordinates shows at once).
-template <class T, int dim>
-std::string outside_by(const Vec<double, dim>& lo, const Vec<double, dim>& hi, const Domain<T, dim>& domain) {
-    auto point = [](const auto& p) {
-        std::string s = "[";
-        for (int a = 0; a < dim; ++a) s += (a ? ", " : "") + format_number(double(p[a]));
-        return s + "]";
-    };
+template <int dim>
+std::string outside_by(const Vec<double, dim>& lo, const Vec<double, dim>& hi, const Domain<double, dim>& domain) {
+    auto point = [](const Vec<double, dim>& p) { return vec_text(p.data(), dim); };
     std::string beyond;
     for (int a = 0; a < dim; ++a) {
         const char* axis = a == 0 ? "x" : a == 1 ? "y" : "z";
         auto add = [&](double by, const char* side) {
             beyond += (beyond.empty() ? "" : ", ") + format_number(by) + " m " + side + " in " + axis;
         };
-        if (lo[a] < double(domain.min[a])) add(double(domain.min[a]) - lo[a], "below");
-        if (hi[a] > double(domain.max[a])) add(hi[a] - double(domain.max[a]), "above");
+        if (lo[a] < domain.min[a]) add(domain.min[a] - lo[a], "below");
+        if (hi[a] > domain.max[a]) add(hi[a] - domain.max[a], "above");
     }
     return ": its bounds " + point(lo) + " to " + point(hi) + " against the domain's " + point(domain.min) + " to " +
            point(domain.max) + " (beyond it by " + beyond + ")";
@@ -444,108 +399,6 @@ SceneSpec<T, dim> parse(json scene, const std::string& file) {
     parse_colliders(root, spec);
     root.finish();
     return spec;
-}
-
-// ---- build: SceneSpec -> a started Simulation -------------------------------------------------
-
-/// The samples of a projection liquid outside every MPM body and every collider (as placed at
-/// t = 0): the liquid makes room for what is placed in it (a block floating in a tank is written
-/// as a tank full of water and a block; a tank with a curved wall as a full box and a collider).
-template <class T, int dim>
-std::vector<Vec<double, dim>> outside_bodies_and_colliders(const SceneSpec<T, dim>& spec, std::vector<Vec<double, dim>> xs) {
-    for (const ColliderSpec<dim>& c : spec.colliders) {
-        const std::vector<char> in = c.shape.inside(xs);
-        std::size_t k = 0;
-        for (std::size_t i = 0; i < xs.size(); ++i)
-            if (!in[i]) xs[k++] = xs[i];
-        xs.resize(k);
-    }
-    for (const BodySpec<dim>& other : spec.bodies) {
-        if (spec.materials[std::size_t(other.material)].projection()) continue;
-        const std::vector<char> in = other.shape.inside(xs);
-        std::size_t k = 0;
-        for (std::size_t i = 0; i < xs.size(); ++i)
-            if (!in[i]) xs[k++] = xs[i];
-        xs.resize(k);
-    }
-    return xs;
-}
-
-/// Samples body b into particles: volumes exact (V_p = shape volume / N, so body mass = density x
-/// volume), velocities v + omega x (x - centre), J from the hydrostatic start where asked. A
-/// projection liquid's samples inside MPM bodies and colliders are dropped (after V_p is set).
-template <class T, int dim>
-void add_particles(const SceneSpec<T, dim>& spec, const BodySpec<dim>& body, Simulation<T, dim>& sim) {
-    const std::string& file = spec.info.file;
-    std::vector<Vec<double, dim>> xs =
-        sample_shape(body.shape, spec.dx, body.particles_per_cell, body.sampling, std::uint64_t(body.seed));
-    if (xs.empty())
-        throw InputError(file + ": " + body.shape_pointer + ": body \"" + body.name +
-                         "\" has no particles (shape too small for dx and particles_per_cell)");
-    // (A winding-number solid whose holes could not be filled has no closed volume: then the
-    // sampling density's estimate, N dx^dim / ppc.)
-    double volume = body.shape.volume();
-    if (!(volume > 0)) volume = double(xs.size()) * std::pow(spec.dx, dim) / body.particles_per_cell;
-    const double Vp = volume / double(xs.size());
-    const Material<T, dim>& material = sim.materials()[std::size_t(body.material)];
-    if (material.projection()) xs = outside_bodies_and_colliders(spec, std::move(xs));
-    Vec<double, dim> centre = Vec<double, dim>::Zero();
-    for (const auto& x : xs) centre += x;
-    centre /= double(xs.size());
-    // Hydrostatic start: J = 1 - rho g depth / kappa, depth below the body's top along gravity.
-    double kappa = 0, top = 0;
-    Vec<double, dim> up = Vec<double, dim>::Zero();
-    if (body.hydrostatic && !material.projection()) {  // incompressible: J = 1 at any depth
-        kappa = double(std::get<VolumetricFluid<T, dim>>(material.model).kappa);
-        if (spec.gravity.norm() > 0) up = -spec.gravity / spec.gravity.norm();
-        top = -1e300;
-        for (int c = 0; c < (1 << dim); ++c) {  // highest point of the shape along up
-            Vec<double, dim> corner;
-            for (int a = 0; a < dim; ++a) corner[a] = (c >> a) & 1 ? body.shape.bounds_max()[a] : body.shape.bounds_min()[a];
-            top = std::max(top, body.shape.type == ShapeType::box ? up.dot(corner) : up.dot(body.shape.center) + body.shape.radius);
-        }
-    }
-    const int index = sim.add_body(body.name, body.material, body.slip, body.fixed);
-    sim.particles().reserve(sim.particles().size() + xs.size());  // exact: no doubling growth
-    for (const auto& x : xs) {
-        Vec<double, dim> v = body.velocity;
-        const Vec<double, dim> r = x - centre;
-        if constexpr (dim == 2)
-            v += body.angular_velocity[0] * Vec<double, 2>(-r[1], r[0]);
-        else
-            v += body.angular_velocity.cross(r);
-        double J = 1;
-        if (kappa > 0) {
-            J = 1 - double(material.density) * spec.gravity.norm() * (top - up.dot(x)) / kappa;
-            if (J <= 0.5)
-                throw InputError(file + ": " + body.initial_pointer + ": body \"" + body.name + "\": hydrostatic compression J = " +
-                                 format_number(J) + " is too large for bulk_modulus " + format_number(kappa));
-        }
-        const double V0 = Vp / J;  // reference volume at J = 1
-        sim.particles().push_back(x.template cast<T>(), v.template cast<T>(), T(double(material.density) * V0), T(J),
-                                  body.material, index);
-    }
-}
-
-template <class T, int dim>
-LoadedScene<dim, T> build(const SceneSpec<T, dim>& spec) {
-    LoadedScene<dim, T> out;
-    out.info = spec.info;
-    out.info.resolved = spec.resolved;
-    Domain<T, dim> domain;
-    domain.min = spec.domain.min.template cast<T>();
-    domain.max = spec.domain.max.template cast<T>();
-    domain.boundary = spec.domain.boundary;
-    for (int f = 0; f < 2 * dim; ++f) domain.friction[f] = T(spec.domain.friction[f]);
-    out.sim = std::make_unique<Simulation<T, dim>>(domain, T(spec.dx), spec.gravity.template cast<T>(), spec.solver);
-    Simulation<T, dim>& sim = *out.sim;
-    for (const Material<T, dim>& m : spec.materials) sim.add_material(m);
-    for (const BodySpec<dim>& body : spec.bodies) add_particles(spec, body, sim);
-    for (const ColliderSpec<dim>& c : spec.colliders)
-        sim.add_collider(Collider<dim>(c.shape, c.mode, c.friction, c.velocity, c.angular_velocity, spec.dx));
-    sim.refresh_max_speed();
-    sim.start();
-    return out;
 }
 
 /// parse, validate, build.
